@@ -1,0 +1,46 @@
+# Helpers for Stria's targets: one library per module, tests beside the code.
+#
+#   stria_add_library(NAME SRCS a.cc b.cc PUBLIC_LINK_LIBS ... PRIVATE_LINK_LIBS ...)
+#     builds the static library stria_<NAME> from src/<NAME>; headers are included as "<module>/<file>.h".
+#   stria_add_test(MODULE NAME SRCS a_test.cc LINK_LIBS ...)
+#     builds a GoogleTest binary and registers it with CTest as <MODULE>/<NAME>.
+
+set(STRIA_WARNING_FLAGS -Wall -Wextra -Wpedantic -Wshadow -Wnon-virtual-dtor -Wcast-align
+    -Woverloaded-virtual -Wnull-dereference -Wdouble-promotion -Wformat=2 -Wimplicit-fallthrough)
+if(STRIA_WERROR)
+  list(APPEND STRIA_WARNING_FLAGS -Werror)
+endif()
+
+set(STRIA_SANITIZE_FLAGS "")
+if(STRIA_SANITIZE)
+  set(STRIA_SANITIZE_FLAGS -fsanitize=address,undefined -fno-omit-frame-pointer -fno-sanitize-recover=all)
+endif()
+
+function(stria_target_defaults target)
+  target_compile_options(${target} PRIVATE ${STRIA_WARNING_FLAGS} ${STRIA_SANITIZE_FLAGS})
+  if(STRIA_SANITIZE)
+    target_link_options(${target} PRIVATE ${STRIA_SANITIZE_FLAGS})
+  endif()
+endfunction()
+
+function(stria_add_library NAME)
+  cmake_parse_arguments(ARG "" "" "SRCS;PUBLIC_LINK_LIBS;PRIVATE_LINK_LIBS" ${ARGN})
+  add_library(stria_${NAME} STATIC ${ARG_SRCS})
+  target_include_directories(stria_${NAME} PUBLIC ${PROJECT_SOURCE_DIR}/src)
+  target_link_libraries(stria_${NAME} PUBLIC ${ARG_PUBLIC_LINK_LIBS} PRIVATE ${ARG_PRIVATE_LINK_LIBS})
+  stria_target_defaults(stria_${NAME})
+endfunction()
+
+function(stria_add_test)
+  if(NOT STRIA_BUILD_TESTS)
+    return()
+  endif()
+  cmake_parse_arguments(ARG "" "MODULE;NAME" "SRCS;LINK_LIBS" ${ARGN})
+  set(target test_${ARG_MODULE}_${ARG_NAME})
+  add_executable(${target} ${ARG_SRCS})
+  target_link_libraries(${target} PRIVATE ${ARG_LINK_LIBS} stria_test_main GTest::gtest GTest::gmock)
+  stria_target_defaults(${target})
+  add_test(NAME ${ARG_MODULE}/${ARG_NAME} COMMAND ${target})
+  set_tests_properties(${ARG_MODULE}/${ARG_NAME} PROPERTIES
+      ENVIRONMENT "STRIA_SOURCE_DIR=${PROJECT_SOURCE_DIR};STRIA_BINARY_DIR=${PROJECT_BINARY_DIR}")
+endfunction()

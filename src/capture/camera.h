@@ -1,0 +1,45 @@
+// The camera interface of the capture layer. Real devices (V4L2) come with the devices issue; ReplayCamera plays
+// a recorded session back through the same interface, bit for bit.
+#pragma once
+
+#include <cstdint>
+#include <memory>
+#include <string>
+
+#include <opencv2/core/mat.hpp>
+
+#include "capture/session.h"
+
+namespace stria {
+
+struct CapturedFrame {
+  cv::Mat image;
+  int64_t timestamp_ns = -1;
+  int64_t sequence = 0;  // frame counter of the device
+};
+
+class Camera {
+ public:
+  virtual ~Camera() = default;
+  virtual CameraInfo Info() const = 0;
+  // Discards frames already queued (captured before the current pattern was shown).
+  virtual void Drain() = 0;
+  // The next frame. Throws InputError naming the device when it cannot deliver one (unplugged, end of replay).
+  virtual CapturedFrame Next() = 0;
+};
+
+// Plays back the frames of one view of a session in the order they were recorded.
+class ReplayCamera final : public Camera {
+ public:
+  ReplayCamera(const Session& session, int view);
+  CameraInfo Info() const override;
+  void Drain() override {}
+  CapturedFrame Next() override;
+
+ private:
+  const Session& session_;
+  std::vector<FrameRecord> frames_;
+  size_t next_ = 0;
+};
+
+}  // namespace stria

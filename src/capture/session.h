@@ -1,0 +1,119 @@
+// Scan sessions on disk (docs/session-format.md): a folder with a manifest, session.yaml, and one lossless
+// image per frame. Writing is crash-safe: every frame goes to a temporary name and is renamed into place, and
+// the manifest is rewritten atomically after each frame, so a killed writer leaves a valid partial session.
+// Frames may live outside the folder (relative paths with "../"), so a third party's images need no copying.
+#pragma once
+
+#include <cstdint>
+#include <memory>
+#include <string>
+#include <vector>
+
+#include <opencv2/core/mat.hpp>
+
+#include "pattern/pattern_sequence.h"
+
+namespace stria {
+
+struct CameraInfo {
+  std::string id = "unknown";  // device identity: "sim", "/dev/video0 (Logitech C920, serial ...)"
+  int width = 0;               // pixels
+  int height = 0;              // pixels
+  int bit_depth = 8;           // 8 or 16
+  int channels = 1;            // 1 grey, 3 BGR
+  double exposure_us = -1;     // -1 = unknown
+  double gain = -1;            // -1 = unknown
+};
+
+struct ProjectorInfo {
+  std::string id = "unknown";
+  int width = 0;   // pixels
+  int height = 0;  // pixels
+};
+
+struct FrameRecord {
+  std::string file;           // relative to the session folder
+  int pattern = 0;            // index into the pattern sequence
+  int view = 0;               // turntable / pose index
+  int64_t timestamp_ns = -1;  // capture time (CLOCK_MONOTONIC), -1 = unknown
+  double turntable_deg = 0;   // turntable angle of the view
+};
+
+enum class SessionStatus { kComplete, kPartial };
+
+struct SessionManifest {
+  int format_version = 1;
+  CameraInfo camera;
+  ProjectorInfo projector;
+  PatternSequenceSpec patterns;
+  std::vector<FrameRecord> frames;
+  SessionStatus status = SessionStatus::kPartial;
+  std::string status_reason;  // why partial ("writer interrupted", "camera unplugged: /dev/video0")
+  std::string ground_truth;   // folder with simulator ground truth, relative; empty when none
+  std::string calibration;    // calibration file recorded with the scan, relative; empty when none
+  std::string created;        // ISO 8601 UTC
+  std::string software;       // "stria 0.1.0"
+  std::string notes;          // free text (importer provenance, operator remarks)
+};
+
+inline constexpr const char* kManifestName = "session.yaml";
+
+// Serialises a manifest to YAML text and back. ParseManifest throws InputError naming `where` (the file), the
+// line and the key that is missing or malformed, and a manifest that references a pattern the sequence lacks.
+std::string ManifestToYaml(const SessionManifest& manifest);
+SessionManifest ParseManifest(const std::string& yaml_text, const std::string& where);
+
+// Writes a session frame by frame.
+class SessionWriter {
+ public:
+  // Creates `folder` (and frames/) and writes a partial manifest with no frames. Throws InputError when the
+  // folder already holds a session (unless `overwrite`) or cannot be written.
+  SessionWriter(const std::string& folder, SessionManifest manifest, bool overwrite = false);
+  ~SessionWriter();  // an unfinished session stays partial ("writer closed before Finish")
+  SessionWriter(const SessionWriter&) = delete;
+  SessionWriter& operator=(const SessionWriter&) = delete;
+
+  // Writes frames/v<view>_<pattern>_<name>.png (temp + rename), appends the record and rewrites the manifest.
+  // The image must match the manifest's camera size, depth and channels (InternalError otherwise).
+  void AddFrame(int pattern, const cv::Mat& image, int view = 0, int64_t timestamp_ns = -1,
+                double turntable_deg = 0);
+  // Marks the session complete. Throws InputError when a pattern of some view has no frame.
+  void Finish();
+  // Marks the session partial with a reason (e.g. the camera was unplugged); frames written stay.
+  void Abort(const std::string& reason);
+
+  const std::string& folder() const { return folder_; }
+  const SessionManifest& manifest() const { return manifest_; }
+
+ private:
+  void WriteManifest();
+  std::string folder_;
+  SessionManifest manifest_;
+  bool closed_ = false;
+};
+
+// A session opened for reading: the manifest is parsed and validated; frames are read on demand.
+class Session {
+ public:
+  // Throws InputError when the folder or manifest is missing or malformed, or when a listed frame file does not
+  // exist (the message names the file and the pattern).
+  static Session Open(const std::string& folder);
+
+  const std::string& folder() const { return folder_; }
+  const SessionManifest& manifest() const { return manifest_; }
+  std::vector<int> Views() const;  // distinct view indices, sorted
+
+  // Path of a frame's file (the folder joined with the record's relative path).
+  std::string FramePath(const FrameRecord& frame) const;
+
+  // Reads every frame of `view`, ordered by pattern index (result[i] shows pattern i). Throws InputError when a
+  // pattern has no frame or two, or a file is unreadable, truncated, or of the wrong size, depth or channels;
+  // the message names the file. `progress` labels a progress line on a terminal when not empty.
+  std::vector<cv::Mat> ReadView(int view, const std::string& progress = "") const;
+
+ private:
+  std::string folder_;
+  SessionManifest manifest_;
+};
+
+}  // namespace stria

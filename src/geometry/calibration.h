@@ -1,0 +1,57 @@
+// A camera-projector rig's calibration and its file (YAML in OpenCV FileStorage form, docs/calibration-format.md).
+#pragma once
+
+#include <string>
+
+#include "geometry/lens_model.h"
+#include "geometry/rigid3.h"
+
+namespace stria {
+
+struct RigCalibration {
+  LensModel camera;
+  LensModel projector;
+  Rigid3d projector_from_camera;  // X_projector = R X_camera + t, t in mm
+
+  // Residual summary from the calibration that made this file; negative when unknown (e.g. imported).
+  double rms_camera_px = -1;
+  double rms_projector_px = -1;
+  double rms_stereo_px = -1;
+  std::string source;  // who made it: "stria simulate", "imported from <file>", ...
+
+  std::string Check() const;  // "" when valid
+};
+
+// Writes `calibration` to `path` (.yaml) atomically with the keys camera_size, camera_K, camera_dist,
+// projector_size, projector_K, projector_dist, projector_from_camera_R, projector_from_camera_t (mm),
+// the rms_* keys when known, source, created (ISO date) and stria_version.
+void WriteCalibration(const std::string& path, const RigCalibration& calibration);
+
+// Reads a file written by WriteCalibration (or by hand in the same form). Throws InputError naming the file and
+// the missing or malformed key.
+RigCalibration ReadCalibration(const std::string& path);
+
+// Options for importing an OpenCV stereo calibration (cv::stereoCalibrate convention X_proj = R X_cam + T).
+struct OpenCvStereoImportOptions {
+  int camera_width = 0, camera_height = 0;        // pixels; required (the files rarely hold them)
+  int projector_width = 0, projector_height = 0;  // pixels; required
+  double translation_scale = 1.0;  // multiplies T, for files whose T is in board squares or metres
+  std::string Check() const;
+};
+
+// What the importer found: the calibration, and which key it used for each quantity ("camera K from
+// 'cam_int'"), so the operator can see that the file was read as meant.
+struct OpenCvStereoImport {
+  RigCalibration calibration;
+  std::string keys_used;
+};
+
+// Reads an OpenCV FileStorage file (XML, YAML or JSON) with camera and projector K and distortion and R, T.
+// Accepts the common key names: camera K from cam_int|camera_matrix|cameraMatrix|K1|M1|camera_K, camera
+// distortion from cam_dist|dist_coeffs|distCoeffs|D1|camera_dist, projector K from proj_int|projector_matrix|
+// K2|M2|projector_K, its distortion from proj_dist|D2|projector_dist, R from R|rotation|roration, T from
+// T|translation; R may be a 3x3 matrix or a 3-vector (Rodrigues). Throws InputError naming the file and the
+// quantity that has no key it knows.
+OpenCvStereoImport ImportOpenCvStereo(const std::string& path, const OpenCvStereoImportOptions& options);
+
+}  // namespace stria

@@ -1,0 +1,1 @@
+# stria_pipeline: see the module headers

@@ -1,0 +1,48 @@
+// Ground truth that the simulated rig writes beside a session, and that evaluations read.
+#pragma once
+
+#include <string>
+#include <vector>
+
+#include <Eigen/Core>
+#include <opencv2/core/mat.hpp>
+
+#include "geometry/calibration.h"
+
+namespace stria {
+
+enum class TruthLabel : uint8_t {
+  kBackground = 0,  // the camera ray hits nothing
+  kShadow = 1,      // the surface is seen but the projector does not light it (occluded, outside its image, or
+                    // facing away)
+  kLit = 2,         // directly lit by the projector
+};
+
+// An analytic description of the scene, for fits against truth.
+struct ScenePrimitive {
+  std::string kind;                                  // "plane" or "sphere"
+  Eigen::Vector3d normal = Eigen::Vector3d::Zero();  // plane: unit normal, camera frame
+  double offset = 0;                                 // plane: normal . x = offset (mm)
+  Eigen::Vector3d center = Eigen::Vector3d::Zero();  // sphere centre, camera frame (mm)
+  double radius = 0;                                 // sphere radius (mm)
+  int surface_id = 0;
+};
+
+struct GroundTruth {
+  std::string scene;   // scene name
+  cv::Mat u, v;        // CV_32FC1 projector coordinates of the surface point seen by each camera pixel's centre;
+                       // NaN where background
+  cv::Mat depth;       // CV_32FC1 Z in the camera frame, mm; NaN where background
+  cv::Mat normal;      // CV_32FC3 unit surface normal in the camera frame; NaN where background
+  cv::Mat label;       // CV_8UC1 TruthLabel
+  cv::Mat surface_id;  // CV_16UC1 which surface (0 background, then scene order)
+  std::vector<ScenePrimitive> primitives;  // the analytic surfaces of the scene (empty for meshes)
+  RigCalibration calibration;              // the rig's exact calibration
+};
+
+// Writes truth into `folder` (u.tiff, v.tiff, depth.tiff, normal.tiff, label.png, surface_id.png, scene.yaml,
+// calibration.yaml). ReadGroundTruth throws InputError naming the missing or malformed file.
+void WriteGroundTruth(const std::string& folder, const GroundTruth& truth);
+GroundTruth ReadGroundTruth(const std::string& folder);
+
+}  // namespace stria

@@ -1,0 +1,26 @@
+// Helpers for Stria's tests (linked into test binaries only, through stria_test_main).
+#pragma once
+
+#include <random>
+#include <string>
+
+namespace stria {
+
+// The seed every test starts from (test_main.cc reseeds before each test).
+inline constexpr unsigned kTestSeed = 20261215;
+
+// A generator reseeded to kTestSeed before each test.
+std::mt19937_64& TestRng();
+
+// The folder ../shared/datasets beside the source tree (STRIA_SHARED_DIR overrides ../shared), or an empty
+// string when it is absent. Tests that need it call GTEST_SKIP() with the reason when it is empty.
+std::string SharedDatasetsDir();
+
+// A fresh empty folder under the system temporary folder, named after the running test. It is emptied when
+// the test starts and kept afterwards, for inspection after a failure.
+std::string MakeTestFolder();
+
+// The source tree's root (from STRIA_SOURCE_DIR, set by CTest).
+std::string SourceDir();
+
+}  // namespace stria
