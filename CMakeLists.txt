@@ -19,6 +19,9 @@ if(CCACHE_PROGRAM)
   set(CMAKE_CXX_COMPILER_LAUNCHER ${CCACHE_PROGRAM})
 endif()
 
+# Every translation unit may name the version: STRIA_VERSION is "0.1.0".
+add_compile_definitions(STRIA_VERSION="${PROJECT_VERSION}")
+
 list(APPEND CMAKE_MODULE_PATH ${CMAKE_CURRENT_SOURCE_DIR}/cmake)
 include(StriaHelpers)
 

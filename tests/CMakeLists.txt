@@ -1,1 +1,6 @@
-
+# End-to-end tests: the stria binary on simulated sessions, and the real third-party session in
+# ../shared/datasets (skipped, with the reason, where it is absent).
+stria_add_test(MODULE e2e NAME cli_test SRCS cli_test.cc LINK_LIBS stria_util opencv_core)
+add_dependencies(test_e2e_cli_test stria)
+stria_add_test(MODULE e2e NAME kamino_test SRCS kamino_test.cc
+  LINK_LIBS stria_pipeline opencv_structured_light opencv_imgcodecs)

@@ -1,1 +1,5 @@
-
+add_executable(stria stria.cc flags.cc cmd_calibration.cc cmd_import.cc cmd_patterns.cc cmd_reconstruct.cc
+  cmd_simulate.cc)
+target_link_libraries(stria PRIVATE stria_pipeline)
+target_include_directories(stria PRIVATE ${CMAKE_CURRENT_SOURCE_DIR})
+stria_target_defaults(stria)
