@@ -3,4 +3,4 @@ stria_add_library(capture
   PUBLIC_LINK_LIBS stria_pattern stria_util opencv_core
   PRIVATE_LINK_LIBS yaml-cpp)
 
-stria_add_test(MODULE capture NAME session_test SRCS session_test.cc LINK_LIBS stria_capture)
+stria_add_test(MODULE capture NAME session_test SRCS session_test.cc LINK_LIBS stria_capture opencv_imgcodecs)

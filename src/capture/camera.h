@@ -5,6 +5,7 @@
 #include <cstdint>
 #include <memory>
 #include <string>
+#include <vector>
 
 #include <opencv2/core/mat.hpp>
 
@@ -28,9 +29,12 @@ class Camera {
   virtual CapturedFrame Next() = 0;
 };
 
-// Plays back the frames of one view of a session in the order they were recorded.
+// Plays back the frames of one view of a session in the order they were recorded (the manifest's order), bit
+// for bit; `sequence` counts from 0. Next() after the last frame throws InputError
+// "<session folder>: replay has no more frames". The session must outlive the camera.
 class ReplayCamera final : public Camera {
  public:
+  // Throws InputError naming the session folder when the view has no frames.
   ReplayCamera(const Session& session, int view);
   CameraInfo Info() const override;
   void Drain() override {}

@@ -58,26 +58,34 @@ struct SessionManifest {
 
 inline constexpr const char* kManifestName = "session.yaml";
 
-// Serialises a manifest to YAML text and back. ParseManifest throws InputError naming `where` (the file), the
-// line and the key that is missing or malformed, and a manifest that references a pattern the sequence lacks.
+// Serialises a manifest to YAML text and back (docs/session-format.md lists the keys and their defaults, so a
+// hand-written manifest needs only the format version, the camera and projector sizes, the patterns and the
+// frames). ParseManifest throws InputError naming `where` (the file), the line and the key that is missing or
+// malformed: an unknown format version, a bit depth other than 8/16, channels other than 1/3, a pattern spec
+// NumPatterns rejects, a frame whose pattern is outside the sequence, a negative view, a (view, pattern) listed
+// twice, malformed YAML (with yaml-cpp's line and column). Unknown keys are ignored with a warning.
 std::string ManifestToYaml(const SessionManifest& manifest);
 SessionManifest ParseManifest(const std::string& yaml_text, const std::string& where);
 
 // Writes a session frame by frame.
 class SessionWriter {
  public:
-  // Creates `folder` (and frames/) and writes a partial manifest with no frames. Throws InputError when the
-  // folder already holds a session (unless `overwrite`) or cannot be written.
+  // Creates `folder` (and frames/) and writes a partial manifest with no frames ("recording in progress");
+  // fills `created` and `software` when empty. Throws InputError when the folder already holds a session (a
+  // session.yaml or a non-empty frames/) unless `overwrite`, which deletes only session.yaml and frames/; or when
+  // it cannot be written; or when NumPatterns rejects the pattern spec. `manifest.frames` must be empty.
   SessionWriter(const std::string& folder, SessionManifest manifest, bool overwrite = false);
   ~SessionWriter();  // an unfinished session stays partial ("writer closed before Finish")
   SessionWriter(const SessionWriter&) = delete;
   SessionWriter& operator=(const SessionWriter&) = delete;
 
-  // Writes frames/v<view>_<pattern>_<name>.png (temp + rename), appends the record and rewrites the manifest.
-  // The image must match the manifest's camera size, depth and channels (InternalError otherwise).
+  // Writes frames/v<view>_<pattern, 3 digits>_<PatternName>.png (temp + rename), appends the record and
+  // rewrites the manifest atomically. The image must match the manifest's camera size, depth and channels, the
+  // pattern be in the sequence, the view >= 0 and (view, pattern) new (InternalError otherwise).
   void AddFrame(int pattern, const cv::Mat& image, int view = 0, int64_t timestamp_ns = -1,
                 double turntable_deg = 0);
-  // Marks the session complete. Throws InputError when a pattern of some view has no frame.
+  // Marks the session complete. Throws InputError when there are no frames or a pattern of some view has no
+  // frame (the session stays open: add the missing frames, or Abort).
   void Finish();
   // Marks the session partial with a reason (e.g. the camera was unplugged); frames written stay.
   void Abort(const std::string& reason);
@@ -89,6 +97,7 @@ class SessionWriter {
   void WriteManifest();
   std::string folder_;
   SessionManifest manifest_;
+  int num_patterns_ = 0;
   bool closed_ = false;
 };
 
@@ -96,7 +105,7 @@ class SessionWriter {
 class Session {
  public:
   // Throws InputError when the folder or manifest is missing or malformed, or when a listed frame file does not
-  // exist (the message names the file and the pattern).
+  // exist (the message names the file and the pattern). A partial session opens, with a warning in the log.
   static Session Open(const std::string& folder);
 
   const std::string& folder() const { return folder_; }
@@ -106,9 +115,10 @@ class Session {
   // Path of a frame's file (the folder joined with the record's relative path).
   std::string FramePath(const FrameRecord& frame) const;
 
-  // Reads every frame of `view`, ordered by pattern index (result[i] shows pattern i). Throws InputError when a
-  // pattern has no frame or two, or a file is unreadable, truncated, or of the wrong size, depth or channels;
-  // the message names the file. `progress` labels a progress line on a terminal when not empty.
+  // Reads every frame of `view`, ordered by pattern index (result[i] shows pattern i). Throws InputError when the
+  // view has no frames, a pattern has no frame (naming the view, the pattern and a partial session's reason), or
+  // a file is unreadable, truncated, or of the wrong size, depth or channels (naming the file). `progress`
+  // labels a progress line on a terminal when not empty.
   std::vector<cv::Mat> ReadView(int view, const std::string& progress = "") const;
 
  private:
