@@ -27,8 +27,10 @@ struct RigCalibration {
 // the rms_* keys when known, source, created (ISO date) and stria_version.
 void WriteCalibration(const std::string& path, const RigCalibration& calibration);
 
-// Reads a file written by WriteCalibration (or by hand in the same form). Throws InputError naming the file and
-// the missing or malformed key.
+// Reads a file written by WriteCalibration (or by hand in the same form: the "%YAML:1.0" line may be left out,
+// and matrices may be plain sequences of numbers or of rows; XML and JSON FileStorage files read too). Throws
+// InputError naming the file and the missing or malformed key: wrong matrix shape, skew in K, R not a rotation
+// (|det R - 1| or an entry of RᵀR - I above 1e-6), or an invalid lens (LensModel::Check).
 RigCalibration ReadCalibration(const std::string& path);
 
 // Options for importing an OpenCV stereo calibration (cv::stereoCalibrate convention X_proj = R X_cam + T).
@@ -50,8 +52,13 @@ struct OpenCvStereoImport {
 // Accepts the common key names: camera K from cam_int|camera_matrix|cameraMatrix|K1|M1|camera_K, camera
 // distortion from cam_dist|dist_coeffs|distCoeffs|D1|camera_dist, projector K from proj_int|projector_matrix|
 // K2|M2|projector_K, its distortion from proj_dist|D2|projector_dist, R from R|rotation|roration, T from
-// T|translation; R may be a 3x3 matrix or a 3-vector (Rodrigues). Throws InputError naming the file and the
-// quantity that has no key it knows.
+// T|translation; R may be a 3x3 matrix or a 3-vector (Rodrigues), T a 3x1 or 1x3 vector (multiplied by
+// translation_scale). Distortion vectors may hold 4 (k3 = 0), 5, or 8 or more coefficients (the first five are
+// used; keys_used says when nonzero ones beyond k3 were dropped). A scalar 'rms' (cv::stereoCalibrate's RMS, as
+// kamino410/procam-calibration writes it) becomes rms_stereo_px; the other rms_* stay -1. The sizes come from
+// the options. keys_used holds one line per quantity, each ending in '\n'. Throws InputError naming the file and
+// the quantity that has no key it knows, or the key whose value is malformed (wrong shape, skew in K, R not a
+// rotation).
 OpenCvStereoImport ImportOpenCvStereo(const std::string& path, const OpenCvStereoImportOptions& options);
 
 }  // namespace stria

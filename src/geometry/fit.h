@@ -16,12 +16,15 @@ struct PlaneFit {
   bool ok = false;     // false with fewer than 3 points or collinear points
 };
 
-// Total least squares (smallest eigenvector of the covariance). Points in mm.
+// Total least squares (smallest eigenvector of the covariance). Points in mm. The normal is oriented so that
+// offset >= 0 (it points away from the origin, e.g. away from the camera); a plane through the origin gets a normal
+// whose largest component is positive.
 PlaneFit FitPlane(const std::vector<Eigen::Vector3d>& points);
 
-// Fits a plane robustly: FitPlane, then refits `iterations` times on the points within `inlier_sigma` times
-// the current RMS (and 3 * inlier_sigma * RMS at least 0.01 mm), so a few stray points do not spoil a
-// flatness measurement. rms_mm and max_abs_mm are over the final inliers; num_points counts them.
+// Fits a plane robustly: FitPlane, then refits `iterations` times on the points whose distance to the current
+// plane is within max(inlier_sigma * current RMS, 0.01 mm), so a few stray points do not spoil a flatness
+// measurement. rms_mm and max_abs_mm are over the final inliers; num_points counts them. A refit that would leave
+// fewer than 3 (or collinear) inliers is not taken: the previous fit is returned.
 PlaneFit FitPlaneRobust(const std::vector<Eigen::Vector3d>& points, double inlier_sigma = 3.0, int iterations = 3);
 
 struct SphereFit {
@@ -32,7 +35,8 @@ struct SphereFit {
   bool ok = false;
 };
 
-// Algebraic fit refined by Gauss-Newton on the geometric distance.
+// Algebraic fit refined by Gauss-Newton on the geometric distance. ok is false with fewer than 4 points or when
+// the points do not determine a sphere (coplanar, e.g. all on one circle).
 SphereFit FitSphere(const std::vector<Eigen::Vector3d>& points);
 
 }  // namespace stria

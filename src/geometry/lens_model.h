@@ -36,8 +36,14 @@ struct LensModel {
 
   // Inverse of Distort by Gauss-Newton on the analytic Jacobian, started at the distorted point. Converges to
   // < 1e-12 for every point of the image (corners included) for realistic lenses; returns false when it did not
-  // converge within 50 iterations (then `normalised` holds the last iterate).
+  // converge within 50 iterations (then `normalised` holds the last iterate), or when it converged to a point that
+  // no physical ray gives: beyond the fold of the distortion polynomial (see IsPhysicalPreimage).
   bool Undistort(const Eigen::Vector2d& distorted, Eigen::Vector2d* normalised) const;
+
+  // True when the undistorted point lies where the lens maps rays one to one: the radial factor
+  // 1 + k1 r² + k2 r⁴ + k3 r⁶ is positive (the ray is not flipped through the centre) and the Jacobian of Distort
+  // has a positive determinant (inside the fold).
+  bool IsPhysicalPreimage(const Eigen::Vector2d& normalised) const;
 
   // Point in the device frame (mm, Z > 0) -> pixel. Returns false when Z <= 0 (the pixel is then undefined).
   // dq_dpoint (2x3) and dq_dparams (2x9, order of kNumParams) may be null.

@@ -29,12 +29,15 @@ inline Rigid3d Inverse(const Rigid3d& b_from_a) {
   return Rigid3d(r, -(r * b_from_a.translation));
 }
 
-// The pose of a device at `eye` (in world mm) looking at `target`, with image "up" as close to `up` as possible;
-// returns device_from_world in the camera convention (x right, y down, z forward).
+// The pose of a device at `eye` (in world mm) looking at `target`, with image "up" (the device's -y) as close to
+// `up` as possible; returns device_from_world in the camera convention (x right, y down, z forward), so `target`
+// lands on the device's +z axis. When `up` is parallel to the viewing direction, the world axis least aligned with
+// that direction serves as `up`. eye == target or a zero `up` is a caller bug (InternalError).
 Rigid3d LookAt(const Eigen::Vector3d& eye, const Eigen::Vector3d& target,
                const Eigen::Vector3d& up = Eigen::Vector3d(0, -1, 0));
 
-// Rotation by `angle_rad` about the unit `axis`.
+// Rotation by `angle_rad` about `axis` (right-handed, Rodrigues' formula); the axis is normalised here and must
+// not be zero.
 Eigen::Matrix3d AxisAngle(const Eigen::Vector3d& axis, double angle_rad);
 
 }  // namespace stria
