@@ -40,8 +40,13 @@ struct GroundTruth {
   RigCalibration calibration;              // the rig's exact calibration
 };
 
-// Writes truth into `folder` (u.tiff, v.tiff, depth.tiff, normal.tiff, label.png, surface_id.png, scene.yaml,
-// calibration.yaml). ReadGroundTruth throws InputError naming the missing or malformed file.
+// Writes truth into `folder`, creating it: u.tiff, v.tiff, depth.tiff (float32), normal.tiff (3-channel float32,
+// LZW: OpenCV's default for 3-channel float TIFF is lossy), label.png (8 bit), surface_id.png (16 bit),
+// scene.yaml (`scene: <name>` and `primitives:`, a list of {kind: plane, surface_id, normal: [x, y, z], offset} or
+// {kind: sphere, surface_id, center: [x, y, z], radius}, doubles written to round-trip) and calibration.yaml
+// (WriteCalibration). Maps of different sizes or types are a caller bug (InternalError).
+// ReadGroundTruth throws InputError naming the missing or malformed file (wrong type or size, unknown label,
+// missing key, a calibration whose camera size differs from the maps').
 void WriteGroundTruth(const std::string& folder, const GroundTruth& truth);
 GroundTruth ReadGroundTruth(const std::string& folder);
 

@@ -6,9 +6,11 @@
 #pragma once
 
 #include <cstdint>
+#include <memory>
 #include <string>
 #include <vector>
 
+#include <Eigen/Core>
 #include <opencv2/core/mat.hpp>
 
 #include "geometry/calibration.h"
@@ -18,6 +20,24 @@
 
 namespace stria {
 
+class Scene;  // sim/scenes.h
+
+// The scenes, all centred on the camera's optical axis at distance_mm (D), in the camera frame:
+//  plane    a square plate of side size_mm (default 2 D), facing the camera, tilted by tilt_y_deg about y and
+//           then tilt_x_deg about x; it fills the view.
+//  sphere   a sphere of radius size_mm (default 60) centred at (0, 0, D).
+//  box      a cube of side size_mm (default 100) turned 35 deg about y and 25 deg about x, so that its front,
+//           right (+x, toward the projector) and top faces are seen.
+//  step     the plate of "plane" with a staircase on it: 4 steps of width size_mm (default 40) and height
+//           size_mm / 4 toward the camera, their edges along the plate's y axis, then a drop back to the plate.
+//  vgroove  two walls meeting at 90 deg along the vertical line through (0, 0, D), opening toward the camera:
+//           depth D - |x| for |x|, |y| <= size_mm / 2 (default size 1.2 D); it fills the view.
+//  bunny    Debian glmark2-data's bunny.obj (mesh_path overrides the path), turned upright (the file is y-up,
+//           the camera y-down) facing the camera, largest extent size_mm (default 150) or mesh_scale mm/unit.
+//  mesh     the mesh at mesh_path in its own axes (taken as camera axes), scaled like the bunny.
+// Objects (sphere, box, bunny, mesh) stand before a fronto-parallel backdrop when `backdrop` is set. Surface ids
+// number the faces (every planar face its own id), spheres and the mesh from 1 in the order above; the backdrop
+// comes last.
 struct SimSceneOptions {
   // "plane", "sphere", "box", "step", "vgroove", "bunny" (Debian glmark2-data's bunny.obj), or "mesh".
   std::string name = "plane";
@@ -25,6 +45,8 @@ struct SimSceneOptions {
   double mesh_scale = 0;     // mm per mesh unit; 0 = scale the mesh so its largest extent is size_mm
   double distance_mm = 500;  // depth of the scene's centre on the camera's optical axis
   double size_mm = 0;        // the object's characteristic size; 0 = the scene's default
+  double tilt_x_deg = 5;     // plane and step: tilt of the plate about the camera's x axis (applied second)
+  double tilt_y_deg = 15;    // plane and step: tilt of the plate about the camera's y axis (applied first)
   double albedo = 0.8;       // Lambertian reflectance of the object, in (0, 1]
   bool backdrop = true;      // a flat wall behind objects (sphere, box, bunny, mesh), so shadows are visible
   double backdrop_distance_mm = 150;  // behind the object's centre
@@ -61,6 +83,35 @@ struct SimRigOptions {
 // 200 mm to the camera's right, toed in to meet the camera's axis at 500 mm.
 RigCalibration DefaultSimCalibration();
 
+// DefaultSimCalibration with both images scaled by `scale` (> 0; sizes rounded, focal lengths scaled, principal
+// points scaled about the image corner (-0.5, -0.5)) and the same pose and distortion: small rigs for fast tests.
+RigCalibration ScaledSimCalibration(double scale);
+
+// The exact trace of one camera ray, in double precision: the source of SimRig::truth().
+struct SimRayTrace {
+  TruthLabel label = TruthLabel::kBackground;
+  Eigen::Vector3d point = Eigen::Vector3d::Zero();   // hit point, camera frame, mm (zero for background)
+  Eigen::Vector3d normal = Eigen::Vector3d::Zero();  // unit surface normal facing the camera
+  int surface_id = 0;                                // 0 for background
+  double albedo = 0;
+  // Projector pixel of the hit point (lens distortion included), valid when `in_front_of_projector`.
+  Eigen::Vector2d projector_pixel = Eigen::Vector2d::Zero();
+  bool in_front_of_projector = false;
+  double projector_cosine = 0;  // n . l, l the unit vector from the point toward the projector's centre
+};
+
+// The rendering model. Each camera pixel casts supersampling² rays through a stratified grid over its area
+// ((k + 0.5) / s - 0.5 pixels from its centre, k = 0..s-1 per axis). A ray's first hit (point p, unit normal n
+// facing the camera, albedo a) is lit when its projector pixel (u, v) (projector lens, distortion included) lies
+// in the projector's image, n . l > 0 (l the unit vector from p toward the projector's centre) and the shadow ray
+// from p (offset 1e-5 mm along n) to the projector's centre meets nothing. Its radiance is
+//   a (ambient + projector_intensity P(u, v) n . l)   when lit,   a ambient   otherwise,
+// with P the projector image in linear light (value / 255) blurred by a Gaussian of projector_defocus_px (black
+// beyond its border) and sampled bilinearly (projector pixel (i, j) centred at (i, j)); no distance falloff. The
+// camera pixel is the mean of its rays, blurred by camera_defocus_px, raised to 1 / camera_gamma, plus Gaussian
+// noise of noise_sigma (a function of seed, frame index and pixel only), clamped to [0, 1] and rounded to 8 or 16
+// bits. The rays are cast once, in the constructor; Render only looks up P and adds noise.
+// The truth is that of each pixel's centre ray (not averaged), traced in double precision and stored as float.
 class SimRig {
  public:
   // Builds the scene and casts every ray once. Throws InputError for a bad mesh path or options.
@@ -72,19 +123,36 @@ class SimRig {
   const TriangleMesh& scene_mesh() const { return scene_mesh_; }
 
   // The camera image of the scene under `projector_image` (CV_8UC1 of the projector's size, or empty for
-  // projector off): CV_8UC1 or CV_16UC1. `frame_index` selects the noise draw.
+  // projector off; another size or type is a caller bug): CV_8UC1 or CV_16UC1. `frame_index` selects the noise
+  // draw: the same index gives the same image. Thread-safe.
   cv::Mat Render(const cv::Mat& projector_image, int frame_index) const;
 
+  // Traces the camera ray through `camera_pixel` (any sub-pixel position) as the constructor does: the same
+  // scene, the camera lens inverted to rounding level (the constructor warm-starts that inversion from the
+  // previous ray, so the two agree to ~1e-12 px, not bit for bit). Thread-safe.
+  SimRayTrace TracePixel(const Eigen::Vector2d& camera_pixel) const;
+
  private:
-  struct Sample;  // one ray's hit: projector coordinate, shading factors
   SimRigOptions options_;
   GroundTruth truth_;
   TriangleMesh scene_mesh_;
-  std::vector<float> samples_;  // per camera pixel and subsample: proj u, v, lit gain, ambient gain
+  std::shared_ptr<const Scene> scene_;
+  double projector_max_radius_ = 0;  // normalised radius the projector's image reaches, with a margin
+  struct Sample {  // one ray: where it meets the projector's image and its radiance gains
+    float u, v;          // projector pixel
+    float lit_gain;      // radiance per unit projector level (0 when not lit)
+    float ambient_gain;  // radiance from ambient light
+    Sample() {}          // uninitialised: the constructor writes every sample (on the thread that uses it)
+  };
+  std::vector<Sample> samples_;  // per camera pixel (row-major), per subsample
 };
 
-// Renders every pattern of `patterns` and writes a session to `folder` (capture/session.h) with ground_truth/:
-// u.tiff, v.tiff, depth.tiff, normal.tiff, label.png, scene.ply, scene.yaml, calibration.yaml.
+// Renders every pattern of `patterns` (pattern i with noise draw i) and writes a session to `folder`
+// (capture/session.h; camera and projector id "sim") with ground_truth/: u.tiff, v.tiff, depth.tiff, normal.tiff,
+// label.png, surface_id.png, scene.yaml, calibration.yaml (WriteGroundTruth) and scene.ply (scene_mesh()); the
+// manifest's ground_truth is "ground_truth" and its calibration "ground_truth/calibration.yaml". Shows a progress
+// line. Throws InputError for bad options, a pattern sequence whose images are not the projector's size, or a
+// folder that holds a session already (unless `overwrite`).
 void SimulateSession(const SimRigOptions& options, const PatternSequenceSpec& patterns, const std::string& folder,
                      bool overwrite = false);
 

@@ -1,0 +1,77 @@
+// The scenes of the simulated rig (private to src/sim): exact analytic surfaces (convex planar faces and spheres)
+// and triangle meshes, in the camera frame, in mm, with ray casting.
+#pragma once
+
+#include <optional>
+#include <string>
+#include <vector>
+
+#include <Eigen/Core>
+
+#include "geometry/mesh.h"
+#include "sim/bvh.h"
+#include "sim/ground_truth.h"
+#include "sim/sim_rig.h"
+
+namespace stria {
+
+inline constexpr double kPlateSizePerDistance = 2.0;  // plane and step plates: side 2 D
+inline constexpr double kDefaultStepWidthMm = 40;
+inline constexpr int kNumSteps = 4;
+
+// A convex planar polygon. Its plane is normal . x = offset; the corners run counter-clockwise seen from the
+// side the normal points to.
+struct SceneFace {
+  std::vector<Eigen::Vector3d> corners;
+  Eigen::Vector3d normal = Eigen::Vector3d::UnitZ();
+  double offset = 0;
+  std::vector<Eigen::Vector3d> edge_normals;  // unit, in the plane, pointing inward
+  std::vector<double> edge_offsets;           // inside: edge_normals[i] . x >= edge_offsets[i]
+  int surface_id = 0;
+  double albedo = 1;
+};
+
+struct SceneSphere {
+  Eigen::Vector3d center = Eigen::Vector3d::Zero();
+  double radius = 1;
+  int surface_id = 0;
+  double albedo = 1;
+};
+
+struct SceneHit {
+  double t = 0;                                      // along the ray, in units of its direction
+  Eigen::Vector3d point = Eigen::Vector3d::Zero();   // mm
+  Eigen::Vector3d normal = Eigen::Vector3d::Zero();  // unit, facing the ray's origin
+  int surface_id = 0;
+  double albedo = 0;
+};
+
+// Convex face from corners (at least 3, coplanar, convex, counter-clockwise about the normal they imply).
+SceneFace MakeFace(const std::vector<Eigen::Vector3d>& corners, int surface_id, double albedo);
+
+class Scene {
+ public:
+  std::string name;
+  std::vector<SceneFace> faces;
+  std::vector<SceneSphere> spheres;
+  TriangleMesh mesh;  // the triangle part of the scene (bunny or mesh), camera frame
+  Bvh mesh_bvh;       // over `mesh`
+  int mesh_surface_id = 0;
+  double mesh_albedo = 1;
+
+  // The closest surface hit with t in (t_min, t_max).
+  std::optional<SceneHit> Intersect(const Ray& ray, double t_min, double t_max) const;
+  // True when any surface is hit with t in (t_min, t_max).
+  bool Occluded(const Ray& ray, double t_min, double t_max) const;
+
+  // The analytic surfaces: every face as a plane, every sphere.
+  std::vector<ScenePrimitive> Primitives() const;
+  // Everything as triangles (faces fanned, spheres tessellated with chord error below 0.01 mm), outward or
+  // camera-facing winding.
+  TriangleMesh Tessellate() const;
+};
+
+// Builds the scene `options` names (options must be valid). Throws InputError for a missing or bad mesh file.
+Scene BuildScene(const SimSceneOptions& options);
+
+}  // namespace stria
