@@ -2,8 +2,8 @@
 
 #include <vector>
 
+#include <opencv2/core.hpp>
 #include <yaml-cpp/yaml.h>
-#include <opencv2/imgcodecs.hpp>
 
 #include "util/error.h"
 #include "util/file_util.h"
@@ -13,24 +13,9 @@ namespace stria {
 namespace {
 
 constexpr int kYamlDoublePrecision = 17;  // round-trips every double
-constexpr int kTiffLzw = 5;               // libtiff's COMPRESSION_LZW
 constexpr int kMaxLabel = static_cast<int>(TruthLabel::kLit);
 
 std::string Join(const std::string& folder, const char* name) { return folder + "/" + name; }
-
-// A CV_32FC3 TIFF, lossless. (OpenCV writes 3-channel float TIFFs with lossy SGILOG compression unless a
-// compression is asked for; util/image_io.h's WriteFloatTiff takes one channel.)
-void WriteFloat3Tiff(const std::string& path, const cv::Mat& image) {
-  std::vector<unsigned char> bytes;
-  bool ok = false;
-  try {
-    ok = cv::imencode(".tiff", image, bytes, {cv::IMWRITE_TIFF_COMPRESSION, kTiffLzw});
-  } catch (const cv::Exception& e) {
-    ThrowInputError(path, std::string("cannot encode image: ") + e.what());
-  }
-  if (!ok) ThrowInputError(path, "cannot encode image");
-  WriteFileAtomic(path, std::string(bytes.begin(), bytes.end()));
-}
 
 void EmitVector(YAML::Emitter& out, const char* key, const Eigen::Vector3d& value) {
   out << YAML::Key << key << YAML::Value << YAML::Flow << YAML::BeginSeq << value.x() << value.y() << value.z()
@@ -137,7 +122,7 @@ void WriteGroundTruth(const std::string& folder, const GroundTruth& truth) {
   WriteFloatTiff(Join(folder, "u.tiff"), truth.u);
   WriteFloatTiff(Join(folder, "v.tiff"), truth.v);
   WriteFloatTiff(Join(folder, "depth.tiff"), truth.depth);
-  WriteFloat3Tiff(Join(folder, "normal.tiff"), truth.normal);
+  WriteFloatTiff(Join(folder, "normal.tiff"), truth.normal);
   WritePng(Join(folder, "label.png"), truth.label);
   WritePng(Join(folder, "surface_id.png"), truth.surface_id);
   WriteFileAtomic(Join(folder, "scene.yaml"), SceneYaml(truth));

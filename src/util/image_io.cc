@@ -20,11 +20,14 @@ int BitDepth(const cv::Mat& image) {
   }
 }
 
-std::vector<unsigned char> Encode(const std::string& path, const std::string& extension, const cv::Mat& image) {
+constexpr int kTiffLzw = 5;  // libtiff's COMPRESSION_LZW
+
+std::vector<unsigned char> Encode(const std::string& path, const std::string& extension, const cv::Mat& image,
+                                  const std::vector<int>& parameters = {}) {
   std::vector<unsigned char> bytes;
   bool ok = false;
   try {
-    ok = cv::imencode(extension, image, bytes);
+    ok = cv::imencode(extension, image, bytes, parameters);
   } catch (const cv::Exception& e) {
     ThrowInputError(path, std::string("cannot encode image: ") + e.what());
   }
@@ -79,8 +82,8 @@ void WritePng(const std::string& path, const cv::Mat& image) {
 
 void WriteFloatTiff(const std::string& path, const cv::Mat& image) {
   STRIA_CHECK(!image.empty());
-  STRIA_CHECK_EQ(image.type(), CV_32FC1);
-  const std::vector<unsigned char> bytes = Encode(path, ".tiff", image);
+  STRIA_CHECK(image.type() == CV_32FC1 || image.type() == CV_32FC3) << "type " << image.type();
+  const std::vector<unsigned char> bytes = Encode(path, ".tiff", image, {cv::IMWRITE_TIFF_COMPRESSION, kTiffLzw});
   WriteFileAtomic(path, std::string(bytes.begin(), bytes.end()));
 }
 

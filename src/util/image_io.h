@@ -23,7 +23,8 @@ cv::Mat ReadImage(const std::string& path, const ImageExpectation& expected = {}
 // Writes a PNG (CV_8U or CV_16U, 1 or 3 channels) atomically (util/file_util.h). Throws InputError on failure.
 void WritePng(const std::string& path, const cv::Mat& image);
 
-// Writes a single-channel CV_32F image as a float32 TIFF; NaN stays NaN. Throws InputError on failure.
+// Writes a CV_32FC1 or CV_32FC3 image as a float32 TIFF, LZW-compressed and lossless (OpenCV's default for
+// 3-channel float TIFFs is lossy SGILOG); NaN stays NaN. Atomic. Throws InputError on failure.
 void WriteFloatTiff(const std::string& path, const cv::Mat& image);
 
 }  // namespace stria

@@ -134,6 +134,19 @@ TEST(ImageIoTest, FloatTiffKeepsNaN) {
   ASSERT_EQ(back.type(), CV_32FC1);
   EXPECT_EQ(back.at<float>(0, 0), 512.25f);
   EXPECT_TRUE(std::isnan(back.at<float>(0, 1)));
+
+  // Three channels (normals) must stay exact too: OpenCV's default for them is lossy.
+  cv::Mat normals(16, 16, CV_32FC3);
+  cv::randu(normals, -1.0, 1.0);
+  normals.at<cv::Vec3f>(3, 4)[1] = std::numeric_limits<float>::quiet_NaN();
+  WriteFloatTiff(path, normals);
+  const cv::Mat back3 = ReadImage(path);
+  ASSERT_EQ(back3.type(), CV_32FC3);
+  EXPECT_TRUE(std::isnan(back3.at<cv::Vec3f>(3, 4)[1]));
+  normals.at<cv::Vec3f>(3, 4)[1] = 0;
+  cv::Mat restored = back3.clone();
+  restored.at<cv::Vec3f>(3, 4)[1] = 0;
+  EXPECT_EQ(cv::norm(normals, restored, cv::NORM_INF), 0.0);
 }
 
 TEST(JsonWriterTest, WritesNestedDocument) {
