@@ -4,4 +4,4 @@ stria_add_library(triangulate
   PRIVATE_LINK_LIBS OpenMP::OpenMP_CXX)
 
 stria_add_test(MODULE triangulate NAME triangulate_test SRCS triangulate_test.cc
-  LINK_LIBS stria_triangulate stria_sim)
+  LINK_LIBS stria_triangulate)
