@@ -12,6 +12,6 @@ function(stria_add_benchmark NAME)
   endif()
 endfunction()
 
-stria_add_benchmark(gray_decode_bench stria_decode opencv_structured_light)
+stria_add_benchmark(gray_decode_bench stria_decode opencv_structured_light OpenMP::OpenMP_CXX)
 stria_add_benchmark(triangulate_bench stria_triangulate)
 stria_add_benchmark(sim_render_bench stria_sim)

@@ -3,4 +3,4 @@
 stria_add_test(MODULE e2e NAME cli_test SRCS cli_test.cc LINK_LIBS stria_util opencv_core)
 add_dependencies(test_e2e_cli_test stria)
 stria_add_test(MODULE e2e NAME kamino_test SRCS kamino_test.cc
-  LINK_LIBS stria_pipeline opencv_structured_light opencv_imgcodecs)
+  LINK_LIBS stria_pipeline opencv_structured_light opencv_imgcodecs opencv_calib3d opencv_imgproc)

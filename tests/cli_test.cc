@@ -2,6 +2,7 @@
 // it gives for bad input (exit status 2 and a message naming the file).
 #include <sys/wait.h>
 
+#include <cmath>
 #include <cstdio>
 #include <cstdlib>
 #include <filesystem>
@@ -30,7 +31,7 @@ std::string StriaBinary() {
   return std::string(dir != nullptr ? dir : ".") + "/tools/stria";
 }
 
-RunResult Run(const std::string& arguments) {
+RunResult RunStria(const std::string& arguments) {
   const std::string command = StriaBinary() + " " + arguments + " 2>&1";
   RunResult result;
   FILE* pipe = popen(command.c_str(), "r");
@@ -48,17 +49,17 @@ double ReportNumber(const std::string& report_path, const std::string& key) {
   EXPECT_TRUE(file.isOpened()) << report_path;
   const cv::FileNode node = file[key];
   EXPECT_FALSE(node.empty()) << key << " missing from " << report_path;
-  return node.empty() ? NAN : static_cast<double>(node);
+  return node.empty() ? std::nan("") : static_cast<double>(node);
 }
 
 TEST(CliTest, EveryCommandHelpOpensWithAWorkingExample) {
   for (const char* command : {"simulate", "reconstruct", "patterns", "import", "calibration import"}) {
-    const RunResult result = Run(std::string(command) + " --help");
+    const RunResult result = RunStria(std::string(command) + " --help");
     EXPECT_EQ(result.status, 0) << command << ":\n" << result.output;
     EXPECT_THAT(result.output, HasSubstr("Example")) << command;
     EXPECT_THAT(result.output, HasSubstr("stria ")) << command;
   }
-  const RunResult usage = Run("");
+  const RunResult usage = RunStria("");
   EXPECT_EQ(usage.status, 1);
   EXPECT_THAT(usage.output, HasSubstr("stria simulate --scene plane"));
 }
@@ -66,9 +67,9 @@ TEST(CliTest, EveryCommandHelpOpensWithAWorkingExample) {
 TEST(CliTest, SimulateThenReconstructAPlaneMeetsTheAccuracyTargets) {
   const std::string folder = MakeTestFolder();
   const std::string session = folder + "/plane";
-  RunResult result = Run("simulate --scene plane --out " + session);
+  RunResult result = RunStria("simulate --scene plane --out " + session);
   ASSERT_EQ(result.status, 0) << result.output;
-  result = Run("reconstruct " + session + " --out " + session + "/reconstruction --fit-plane");
+  result = RunStria("reconstruct " + session + " --out " + session + "/reconstruction --fit-plane");
   ASSERT_EQ(result.status, 0) << result.output;
   EXPECT_THAT(result.output, HasSubstr("coverage"));
   for (const char* file : {"cloud.ply", "depth.tiff", "u.png", "v.png", "confidence.png", "depth.png",
@@ -85,23 +86,23 @@ TEST(CliTest, SimulateThenReconstructAPlaneMeetsTheAccuracyTargets) {
 
 TEST(CliTest, BadInputGivesExitTwoAndNamesTheFile) {
   const std::string folder = MakeTestFolder();
-  RunResult result = Run("reconstruct " + folder + "/no-such-session --out " + folder + "/out");
+  RunResult result = RunStria("reconstruct " + folder + "/no-such-session --out " + folder + "/out");
   EXPECT_EQ(result.status, 2) << result.output;
   EXPECT_THAT(result.output, HasSubstr("no-such-session"));
 
-  result = Run("reconstruct");
+  result = RunStria("reconstruct");
   EXPECT_EQ(result.status, 2);
   EXPECT_THAT(result.output, HasSubstr("missing argument SESSION"));
 
-  result = Run("simulate --scene plane --out " + folder + "/s --bogus 3");
+  result = RunStria("simulate --scene plane --out " + folder + "/s --bogus 3");
   EXPECT_EQ(result.status, 2);
   EXPECT_THAT(result.output, HasSubstr("unknown flag --bogus"));
 
-  result = Run("patterns --projector 10 --out " + folder + "/p");
+  result = RunStria("patterns --projector 10 --out " + folder + "/p");
   EXPECT_EQ(result.status, 2);
   EXPECT_THAT(result.output, HasSubstr("not a size like 1024x768"));
 
-  result = Run("calibration import " + folder + "/none.xml --format opencv-stereo --camera-size 640x480 "
+  result = RunStria("calibration import " + folder + "/none.xml --format opencv-stereo --camera-size 640x480 "
                "--projector-size 800x600 --out " + folder + "/c.yaml");
   EXPECT_EQ(result.status, 2);
   EXPECT_THAT(result.output, HasSubstr("none.xml"));
@@ -109,7 +110,7 @@ TEST(CliTest, BadInputGivesExitTwoAndNamesTheFile) {
 
 TEST(CliTest, PatternsWritesTheSequenceForAnyProjectorSize) {
   const std::string folder = MakeTestFolder() + "/patterns";
-  const RunResult result = Run("patterns --projector 912x1140 --out " + folder);
+  const RunResult result = RunStria("patterns --projector 912x1140 --out " + folder);
   ASSERT_EQ(result.status, 0) << result.output;
   // 912 columns need 10 bits, 1140 rows 11: (10 + 11) * 2 + white + black.
   EXPECT_EQ(ListFiles(folder, {".png"}).size(), 44u);
@@ -120,16 +121,16 @@ TEST(CliTest, PatternsWritesTheSequenceForAnyProjectorSize) {
 TEST(CliTest, ImportedPatternImagesReplayAsASessionWithoutCopying) {
   // The projector's own images, written in OpenCV order, stand in for a perfect camera looking at it.
   const std::string folder = MakeTestFolder();
-  RunResult result = Run("patterns --projector 64x48 --order opencv --out " + folder + "/images");
+  RunResult result = RunStria("patterns --projector 64x48 --order opencv --out " + folder + "/images");
   ASSERT_EQ(result.status, 0) << result.output;
-  result = Run("import --from opencv-graycode --images " + folder + "/images --projector 64x48 --out " + folder +
+  result = RunStria("import --from opencv-graycode --images " + folder + "/images --projector 64x48 --out " + folder +
                "/session");
   ASSERT_EQ(result.status, 0) << result.output;
   EXPECT_FALSE(fs::exists(folder + "/session/frames"));
   EXPECT_THAT(ReadFile(folder + "/session/session.yaml"), HasSubstr("../images/"));
 
   // 128 columns need 7 bits, so 28 images are expected where the folder holds 26.
-  result = Run("import --from opencv-graycode --images " + folder + "/images --projector 128x48 --out " + folder +
+  result = RunStria("import --from opencv-graycode --images " + folder + "/images --projector 128x48 --out " + folder +
                "/session2");
   EXPECT_EQ(result.status, 2);
   EXPECT_THAT(result.output, HasSubstr("holds 26 images, but OpenCV's Gray code for a 128x48 projector has 28"));
