@@ -14,6 +14,7 @@ enum class CodeLabel : uint8_t {
   kUncertainBit = 2,   // some bit's pattern/inverse margin below the threshold (or uncertain under global light)
   kOutOfRange = 3,     // the decoded code lies outside the projector
   kSaturated = 4,      // the white frame is clipped
+  kInconsistent = 5,   // disagrees with its neighbours (decode/code_filter.h): a mixed pixel at an edge, or noise
 };
 
 struct CodeMap {
@@ -21,7 +22,8 @@ struct CodeMap {
   // docs/conventions.md); NaN where not decoded or where the sequence has no such axis.
   cv::Mat u;  // column coordinate (from column codes)
   cv::Mat v;  // row coordinate (from row codes)
-  // CV_32FC1 in [0, 1]: the weakest bit's |pattern − inverse| divided by (white − black); 0 where invalid.
+  // CV_32FC1 in [0, 1]: the weakest bit's |pattern − inverse| divided by (white − black); 0 where invalid. A
+  // weak bit the Gray decoder accepts on a stripe edge (gray_decode.h, tolerate_edge_bit) does not count.
   cv::Mat confidence;
   // CV_8UC1 CodeLabel per pixel.
   cv::Mat label;

@@ -1,1 +1,963 @@
-// placeholder: being written
+#include "decode/gray_decode.h"
+
+#include <omp.h>
+
+#include <algorithm>
+#include <cmath>
+#include <cstddef>
+#include <cstdint>
+#include <cstring>
+#include <limits>
+#include <type_traits>
+#include <vector>
+
+#include "decode/map_allocator.h"
+#include "util/error.h"
+#include "util/options.h"
+
+#define STRIA_DECODE_INLINE inline __attribute__((always_inline))
+#define STRIA_DECODE_CLONES __attribute__((target_clones("arch=x86-64-v4", "arch=x86-64-v3", "default")))
+
+namespace stria {
+namespace {
+
+constexpr int kTilePixels = 32768;  // pixels decoded together: each frame's part streams; accumulators stay in L2
+constexpr int kMaxBitsPerAxis = 16;    // GrayCodeOptions allows projectors up to 65536 pixels
+constexpr int kMaxSmoothing = 8;       // bound of subpixel_smoothing
+constexpr int kDirectionRowStep = 31;  // rows sampled to choose the scanline direction (odd: meets every
+                                       // phase of power-of-two stripes)
+constexpr int kRowsPerTask = 16;       // camera rows per OpenMP chunk of the sub-pixel pass
+constexpr int kBandColumns = 32;       // camera columns refined together (their pixels share cache lines)
+constexpr double kThresholdSlack = 1e-9;  // so that 5.0 / 255 * 255 still means 5 levels
+constexpr float kUndecided = 1e30f;       // L_d, L_g sentinels that leave every robust bit undecided
+constexpr float kDifferenceScale = 127;   // stored edge differences: int8 fractions of white − black
+constexpr int kLabelValid = static_cast<int>(CodeLabel::kValid);
+constexpr int kLabelLowContrast = static_cast<int>(CodeLabel::kLowContrast);
+constexpr int kLabelUncertain = static_cast<int>(CodeLabel::kUncertainBit);
+constexpr int kLabelOutOfRange = static_cast<int>(CodeLabel::kOutOfRange);
+constexpr int kLabelSaturated = static_cast<int>(CodeLabel::kSaturated);
+constexpr uint8_t kFlagUncertain = 1;
+constexpr uint8_t kFlagOutOfRange = 2;
+
+// Which frame of the sequence carries what.
+struct AxisFrames {
+  bool present = false;
+  int size = 0;  // projector pixels along the axis
+  int lowest_bit = 0;
+  std::vector<int> bits;              // projected bits, in sequence order
+  int pattern[kMaxBitsPerAxis] = {};  // frame index of each projected bit's pattern
+  int inverse[kMaxBitsPerAxis] = {};  // frame index of each bit's inverse, -1 without inverses
+};
+
+struct FrameRoles {
+  int white = -1;
+  int black = -1;
+  bool inverses = true;
+  AxisFrames axes[2];           // GrayAxis::kColumns, GrayAxis::kRows
+  std::vector<int> bit_frames;  // every pattern and inverse frame
+  std::vector<int> robust;      // frames of the finest bits, for L_max and L_min
+};
+
+// Thresholds in the frames' integer units.
+struct Thresholds {
+  int contrast = 0;        // white − black below this: kLowContrast
+  int saturation = 0;      // white at or above this: kSaturated
+  int margin = 0;          // accumulated bit margin below this: weak
+  float margin_scale = 1;  // accumulated margin × scale = margin on the |pattern − inverse| scale
+  float min_direct = 0;
+  float black_level = 0;
+  bool tolerate_edge_bit = true;
+  bool robust = false;
+  bool subpixel = true;
+};
+
+// Until the sub-pixel pass, a pixel's entry in the u or v map holds, as 32 bits: the block index (16 bits) and
+// the differences d (int8, in 1/127 of white − black) of the bits that change at the boundary with the next
+// block (up) and with the previous one (down). The sub-pixel pass turns them into coordinates.
+STRIA_DECODE_INLINE uint32_t PackCode(uint32_t block, int up, int down) {
+  return block << 16 | static_cast<uint32_t>(static_cast<uint8_t>(up)) << 8 |
+         static_cast<uint32_t>(static_cast<uint8_t>(down));
+}
+STRIA_DECODE_INLINE int PackedBlock(uint32_t word) { return static_cast<int>(word >> 16); }
+STRIA_DECODE_INLINE float PackedUp(uint32_t word) { return static_cast<int8_t>(static_cast<uint8_t>(word >> 8)); }
+STRIA_DECODE_INLINE float PackedDown(uint32_t word) { return static_cast<int8_t>(static_cast<uint8_t>(word)); }
+
+// std::min and std::max are not always inlined into the cloned kernels; these are, so the loops vectorise.
+template <typename T>
+STRIA_DECODE_INLINE T Min(T a, T b) {
+  return b < a ? b : a;
+}
+template <typename T>
+STRIA_DECODE_INLINE T Max(T a, T b) {
+  return a < b ? b : a;
+}
+template <typename T>
+STRIA_DECODE_INLINE T Clamp(T value, T low, T high) {
+  return Min(Max(value, low), high);
+}
+
+// log2 of a power of two below 2^24, from the float exponent (vectorises, unlike __builtin_ctz).
+STRIA_DECODE_INLINE uint32_t Log2OfPowerOfTwo(uint32_t power) {
+  const float f = static_cast<float>(static_cast<int>(power));
+  uint32_t bits;
+  std::memcpy(&bits, &f, sizeof(bits));
+  return (bits >> 23) - 127;
+}
+
+// Per-thread buffers of one tile; those a configuration does not use stay empty.
+template <typename T>
+struct TileScratch {
+  static constexpr int kBitsPerPlane = 8 * static_cast<int>(sizeof(T));
+  static constexpr int kPlanes = kMaxBitsPerAxis / kBitsPerPlane;
+  using Difference = std::conditional_t<sizeof(T) == 1, int16_t, int32_t>;  // pattern − inverse
+
+  TileScratch(const FrameRoles& roles, const Thresholds& thresholds) {
+    const size_t n = kTilePixels;
+    gray.resize(kPlanes * n);
+    weak.resize(kPlanes * n);
+    strong.resize(n);
+    flags.resize(n);
+    block.resize(n);
+    if (!roles.inverses) mid.resize(n);
+    if (roles.white < 0) {
+      high.resize(n);
+      low.resize(n);
+    }
+    if (thresholds.robust) {
+      robust_max.resize(n);
+      robust_min.resize(n);
+      direct.resize(n);
+      global.resize(n);
+    }
+    if (thresholds.subpixel) {
+      bit_up.resize(n);
+      bit_down.resize(n);
+      difference_up.resize(n);
+      difference_down.resize(n);
+      packed.resize(n);
+    }
+  }
+
+  std::vector<T> gray, weak;  // kPlanes planes of kTilePixels: Gray bits, bits with a weak margin
+  std::vector<T> strong;      // smallest margin among the bits that are not weak
+  std::vector<uint8_t> flags;
+  std::vector<uint32_t> block;
+  std::vector<T> mid;                                   // (white + black) / 2, without inverses
+  std::vector<T> high, low;                             // white and black from the bit frames, without them
+  std::vector<T> robust_max, robust_min;                // L_max, L_min
+  std::vector<float> direct, global;                    // L_d, L_g
+  std::vector<uint8_t> bit_up, bit_down;                // sub-pixel: the bits that change at the block's ends
+  std::vector<Difference> difference_up, difference_down;
+  std::vector<uint32_t> packed;
+};
+
+template <typename T>
+struct TileJob {
+  const FrameRoles* roles = nullptr;
+  const Thresholds* thresholds = nullptr;
+  const T* const* frames = nullptr;  // per frame, the tile's first pixel
+  int n = 0;
+  float* coordinate[2] = {nullptr, nullptr};  // u, v at the tile's first pixel (null when the axis is absent)
+  float* confidence = nullptr;
+  uint8_t* label = nullptr;
+  TileScratch<T>* scratch = nullptr;
+};
+
+FrameRoles MakeFrameRoles(const GrayCodeOptions& code, const std::vector<GrayFrame>& sequence, int robust_bits) {
+  FrameRoles roles;
+  roles.inverses = code.inverses;
+  for (int a = 0; a < 2; ++a) {
+    AxisFrames& axis = roles.axes[a];
+    axis.present = a == 0 ? code.columns : code.rows;
+    axis.size = a == 0 ? code.projector_width : code.projector_height;
+    axis.lowest_bit = code.lowest_bit;
+    std::fill(std::begin(axis.inverse), std::end(axis.inverse), -1);
+  }
+  for (int i = 0; i < static_cast<int>(sequence.size()); ++i) {
+    const GrayFrame& frame = sequence[static_cast<size_t>(i)];
+    if (frame.kind == GrayFrame::Kind::kWhite) roles.white = i;
+    if (frame.kind == GrayFrame::Kind::kBlack) roles.black = i;
+    if (frame.kind != GrayFrame::Kind::kBit) continue;
+    STRIA_CHECK(frame.bit >= 0 && frame.bit < kMaxBitsPerAxis) << "bit " << frame.bit;
+    AxisFrames& axis = roles.axes[frame.axis == GrayAxis::kColumns ? 0 : 1];
+    if (frame.inverse) {
+      axis.inverse[frame.bit] = i;
+    } else {
+      axis.pattern[frame.bit] = i;
+      axis.bits.push_back(frame.bit);
+    }
+    roles.bit_frames.push_back(i);
+  }
+  for (const AxisFrames& axis : roles.axes) {
+    if (!axis.present) continue;
+    const int finest = std::min(robust_bits, static_cast<int>(axis.bits.size()));
+    for (int bit = axis.lowest_bit; bit < axis.lowest_bit + finest; ++bit) {
+      roles.robust.push_back(axis.pattern[bit]);
+      if (axis.inverse[bit] >= 0) roles.robust.push_back(axis.inverse[bit]);
+    }
+  }
+  return roles;
+}
+
+int Levels(double fraction, double full) { return static_cast<int>(std::ceil(fraction * full - kThresholdSlack)); }
+
+Thresholds MakeThresholds(const GrayDecodeOptions& options, bool inverses, int full_scale) {
+  const double full = full_scale;
+  Thresholds thresholds;
+  thresholds.contrast = Levels(options.min_contrast, full);
+  thresholds.saturation = options.saturation >= 1.0 ? full_scale + 1 : Levels(options.saturation, full);
+  // Without inverses the accumulated margin is |pattern − (white + black) / 2|, half of |pattern − inverse|.
+  const double margin_scale = inverses ? 1.0 : 2.0;
+  thresholds.margin = std::min(full_scale, Levels(options.min_bit_margin / margin_scale, full));
+  thresholds.margin_scale = static_cast<float>(margin_scale);
+  thresholds.min_direct = static_cast<float>(options.min_direct * full);
+  thresholds.black_level = static_cast<float>(options.projector_black_level);
+  thresholds.tolerate_edge_bit = options.tolerate_edge_bit;
+  thresholds.robust = options.robust_bits;
+  thresholds.subpixel = options.subpixel;
+  return thresholds;
+}
+
+// Makes `map` a `size` x `type` image, reusing its buffer when it already is one (map_allocator.h).
+void CreateMap(const cv::Size& size, int type, cv::Mat* map) {
+  if (map->size() == size && map->type() == type) return;
+  map->release();
+  map->allocator = internal::HugePageMatAllocator();
+  map->create(size, type);
+}
+
+// ---- Integer pass: the per-tile kernel ----
+
+template <typename T>
+STRIA_DECODE_INLINE void AccumulateBit(const T* __restrict p, const T* __restrict q, int n, T bit, T threshold,
+                                       T* __restrict gray, T* __restrict weak, T* __restrict strong) {
+  constexpr T kMax = std::numeric_limits<T>::max();
+  for (int i = 0; i < n; ++i) {
+    const T a = p[i];
+    const T b = q[i];
+    const T margin = static_cast<T>(Max(a, b) - Min(a, b));
+    const bool is_weak = margin < threshold;
+    gray[i] = static_cast<T>(gray[i] | (a > b ? bit : T{0}));
+    weak[i] = static_cast<T>(weak[i] | (is_weak ? bit : T{0}));
+    strong[i] = Min<T>(strong[i], is_weak ? kMax : margin);
+  }
+}
+
+// Two bits of one bit plane in one pass: half the accumulator traffic of two AccumulateBit calls.
+template <typename T>
+STRIA_DECODE_INLINE void AccumulateTwoBits(const T* __restrict p0, const T* __restrict q0, const T* __restrict p1,
+                                           const T* __restrict q1, int n, T bit0, T bit1, T threshold,
+                                           T* __restrict gray, T* __restrict weak, T* __restrict strong) {
+  constexpr T kMax = std::numeric_limits<T>::max();
+  for (int i = 0; i < n; ++i) {
+    const T a0 = p0[i];
+    const T b0 = q0[i];
+    const T a1 = p1[i];
+    const T b1 = q1[i];
+    const T margin0 = static_cast<T>(Max(a0, b0) - Min(a0, b0));
+    const T margin1 = static_cast<T>(Max(a1, b1) - Min(a1, b1));
+    const bool weak0 = margin0 < threshold;
+    const bool weak1 = margin1 < threshold;
+    // One select per statement: nested conditionals keep GCC from vectorising the loop.
+    const T set0 = a0 > b0 ? bit0 : T{0};
+    const T set1 = a1 > b1 ? bit1 : T{0};
+    const T weak_set0 = weak0 ? bit0 : T{0};
+    const T weak_set1 = weak1 ? bit1 : T{0};
+    const T strong0 = weak0 ? kMax : margin0;
+    const T strong1 = weak1 ? kMax : margin1;
+    gray[i] = static_cast<T>(gray[i] | set0 | set1);
+    weak[i] = static_cast<T>(weak[i] | weak_set0 | weak_set1);
+    strong[i] = Min(strong[i], Min(strong0, strong1));
+  }
+}
+
+// As AccumulateBit, plus the robust rule: a bit that the direct/global split leaves undecided although its
+// margin is large (global light, not an edge) makes the pixel uncertain outright.
+template <typename T>
+STRIA_DECODE_INLINE void AccumulateBitRobust(const T* __restrict p, const T* __restrict q, int n, T bit,
+                                             T threshold, const float* __restrict direct,
+                                             const float* __restrict global, T* __restrict gray,
+                                             T* __restrict weak, T* __restrict strong, uint8_t* __restrict flags) {
+  constexpr T kMax = std::numeric_limits<T>::max();
+  for (int i = 0; i < n; ++i) {
+    const T a = p[i];
+    const T b = q[i];
+    const float fa = a;
+    const float fb = b;
+    const float d = direct[i];
+    const float g = global[i];
+    const T margin = static_cast<T>(Max(a, b) - Min(a, b));
+    // Bitwise, not short-circuit, operators: the loop has no branches and vectorises.
+    const bool decided = (d > g) | ((fa <= d) & (fb >= g)) | ((fa >= g) & (fb <= d));
+    const bool is_weak = margin < threshold;
+    const T set = a > b ? bit : T{0};
+    const T weak_set = is_weak ? bit : T{0};
+    const T strong_margin = (is_weak | !decided) ? kMax : margin;
+    const uint8_t flag = (decided | is_weak) ? 0 : kFlagUncertain;
+    gray[i] = static_cast<T>(gray[i] | set);
+    weak[i] = static_cast<T>(weak[i] | weak_set);
+    strong[i] = Min(strong[i], strong_margin);
+    flags[i] = static_cast<uint8_t>(flags[i] | flag);
+  }
+}
+
+template <typename T>
+STRIA_DECODE_INLINE void MaxMin(const T* __restrict p, int n, T* __restrict high, T* __restrict low) {
+  for (int i = 0; i < n; ++i) {
+    high[i] = Max(high[i], p[i]);
+    low[i] = Min(low[i], p[i]);
+  }
+}
+
+// Per pixel of the tile: the block index from the accumulated Gray bits, whether the weak bits are acceptable,
+// and whether the block lies inside the projector.
+template <typename T>
+STRIA_DECODE_INLINE void ResolveAxis(const AxisFrames& axis, bool tolerate, int n, TileScratch<T>& s) {
+  constexpr int kShift = TileScratch<T>::kBitsPerPlane;
+  constexpr int kPlanes = TileScratch<T>::kPlanes;
+  const T* __restrict gray = s.gray.data();
+  const T* __restrict weak = s.weak.data();
+  const T* __restrict gray_high = s.gray.data() + (kPlanes > 1 ? kTilePixels : 0);
+  const T* __restrict weak_high = s.weak.data() + (kPlanes > 1 ? kTilePixels : 0);
+  const uint32_t high_shift = kPlanes > 1 ? kShift : 0;
+  uint8_t* __restrict flags = s.flags.data();
+  uint32_t* __restrict blocks = s.block.data();
+  const uint32_t lowest = static_cast<uint32_t>(axis.lowest_bit);
+  const uint32_t size = static_cast<uint32_t>(axis.size);
+  for (int i = 0; i < n; ++i) {
+    // With one plane, the "high" plane is the same one and ORs in nothing new.
+    const uint32_t g = static_cast<uint32_t>(gray[i]) | static_cast<uint32_t>(gray_high[i]) << high_shift;
+    const uint32_t w = static_cast<uint32_t>(weak[i]) | static_cast<uint32_t>(weak_high[i]) << high_shift;
+    uint32_t binary = g ^ (g >> 1);
+    binary ^= binary >> 2;
+    binary ^= binary >> 4;
+    binary ^= binary >> 8;
+    const uint32_t block = binary >> lowest;
+    // One weak bit j (in block units) is harmless when flipping it changes the block index by one, i.e. when
+    // the block index's low j + 1 bits are 2^j − 1 or 2^j.
+    const uint32_t w_block = w >> lowest;
+    const uint32_t low_bits = block & (2 * w_block - 1);
+    const bool single = (w & (w - 1)) == 0;
+    const bool at_edge = (low_bits + 1 == w_block) | (low_bits == w_block);
+    const bool ok = (w == 0) | (tolerate & single & at_edge);
+    const bool out = (block << lowest) >= size;
+    const uint8_t uncertain = ok ? 0 : kFlagUncertain;
+    const uint8_t out_of_range = out ? kFlagOutOfRange : 0;
+    blocks[i] = block;
+    flags[i] = static_cast<uint8_t>(flags[i] | uncertain | out_of_range);
+  }
+}
+
+// Integer mode: the block's centre (of its part inside the projector).
+template <typename T>
+STRIA_DECODE_INLINE void BlockCentres(const AxisFrames& axis, int n, const TileScratch<T>& s,
+                                      float* __restrict coordinate) {
+  const uint32_t* __restrict blocks = s.block.data();
+  const uint32_t lowest = static_cast<uint32_t>(axis.lowest_bit);
+  const uint32_t last = static_cast<uint32_t>(axis.size - 1);
+  const uint32_t block_size = 1u << lowest;
+  for (int i = 0; i < n; ++i) {
+    const uint32_t start = blocks[i] << lowest;
+    const uint32_t end = Min(start + block_size - 1, last);
+    coordinate[i] = 0.5f * static_cast<float>(static_cast<int>(start + end));
+  }
+}
+
+// Sub-pixel mode: the bits that change at the block's upper and lower boundaries. Gray(b) and Gray(b + 1)
+// differ in the lowest set bit of b + 1; block 0 has no lower boundary (bit 16 + lowest: never projected).
+template <typename T>
+STRIA_DECODE_INLINE void BoundaryBits(const AxisFrames& axis, int n, TileScratch<T>& s) {
+  const uint32_t* __restrict blocks = s.block.data();
+  uint8_t* __restrict bit_up = s.bit_up.data();
+  uint8_t* __restrict bit_down = s.bit_down.data();
+  const uint32_t lowest = static_cast<uint32_t>(axis.lowest_bit);
+  for (int i = 0; i < n; ++i) {
+    const uint32_t above = blocks[i] + 1;
+    const uint32_t below = blocks[i] | 0x10000u;
+    bit_up[i] = static_cast<uint8_t>(lowest + Log2OfPowerOfTwo(above & (0u - above)));
+    bit_down[i] = static_cast<uint8_t>(lowest + Log2OfPowerOfTwo(below & (0u - below)));
+  }
+}
+
+// For sub-pixel mode: picks, per pixel, pattern − inverse of the bits that change at its block's boundaries.
+template <typename T, typename D>
+STRIA_DECODE_INLINE void SelectDifferences(const T* __restrict p, const T* __restrict q, int n, int bit,
+                                           const uint8_t* __restrict bit_up, const uint8_t* __restrict bit_down,
+                                           D* __restrict up, D* __restrict down) {
+  const uint8_t b = static_cast<uint8_t>(bit);
+  for (int i = 0; i < n; ++i) {
+    const D d = static_cast<D>(static_cast<D>(p[i]) - static_cast<D>(q[i]));
+    up[i] = bit_up[i] == b ? d : up[i];
+    down[i] = bit_down[i] == b ? d : down[i];
+  }
+}
+
+template <typename T>
+STRIA_DECODE_INLINE void PackAxis(int n, int difference_scale, const T* __restrict white, const T* __restrict black,
+                                  TileScratch<T>& s) {
+  const uint32_t* __restrict blocks = s.block.data();
+  const auto* __restrict up = s.difference_up.data();
+  const auto* __restrict down = s.difference_down.data();
+  uint32_t* __restrict packed = s.packed.data();
+  for (int i = 0; i < n; ++i) {
+    const float contrast = static_cast<float>(Max(static_cast<int>(white[i]) - static_cast<int>(black[i]), 1));
+    const float scale = kDifferenceScale * static_cast<float>(difference_scale) / contrast;
+    const float u = Clamp(static_cast<float>(up[i]) * scale, -kDifferenceScale, kDifferenceScale);
+    const float d = Clamp(static_cast<float>(down[i]) * scale, -kDifferenceScale, kDifferenceScale);
+    packed[i] = PackCode(blocks[i], static_cast<int>(u + (u >= 0 ? 0.5f : -0.5f)),
+                         static_cast<int>(d + (d >= 0 ? 0.5f : -0.5f)));
+  }
+}
+
+template <typename T>
+STRIA_DECODE_INLINE void DecodeTileImpl(const TileJob<T>& job) {
+  constexpr T kMax = std::numeric_limits<T>::max();
+  constexpr int kPlanes = TileScratch<T>::kPlanes;
+  constexpr int kBitsPerPlane = TileScratch<T>::kBitsPerPlane;
+  const FrameRoles& roles = *job.roles;
+  const Thresholds& thresholds = *job.thresholds;
+  TileScratch<T>& s = *job.scratch;
+  const int n = job.n;
+
+  const T* white = nullptr;
+  const T* black = nullptr;
+  if (roles.white >= 0) {
+    white = job.frames[roles.white];
+    black = job.frames[roles.black];
+  } else {
+    std::fill_n(s.high.data(), n, T{0});
+    std::fill_n(s.low.data(), n, kMax);
+    for (const int f : roles.bit_frames) MaxMin(job.frames[f], n, s.high.data(), s.low.data());
+    white = s.high.data();
+    black = s.low.data();
+  }
+  if (!roles.inverses) {
+    T* __restrict mid = s.mid.data();
+    for (int i = 0; i < n; ++i) mid[i] = static_cast<T>((static_cast<uint32_t>(white[i]) + black[i]) >> 1);
+  }
+  if (thresholds.robust) {
+    T* lmax = s.robust_max.data();
+    T* lmin = s.robust_min.data();
+    std::fill_n(lmax, n, T{0});
+    std::fill_n(lmin, n, kMax);
+    for (const int f : roles.robust) MaxMin(job.frames[f], n, lmax, lmin);
+    const float b = thresholds.black_level;
+    const float direct_scale = 1.0f / (1.0f - b);
+    const float global_scale = 2.0f / (1.0f - b * b);
+    float* __restrict direct = s.direct.data();
+    float* __restrict global = s.global.data();
+    for (int i = 0; i < n; ++i) {
+      const float hi = lmax[i];
+      const float lo = lmin[i];
+      const float d = (hi - lo) * direct_scale;
+      const float g = (lo - b * hi) * global_scale;
+      const bool enough = d >= thresholds.min_direct;
+      direct[i] = enough ? d : -kUndecided;
+      global[i] = enough ? g : kUndecided;
+    }
+  }
+
+  std::fill_n(s.strong.data(), n, kMax);
+  std::fill_n(s.flags.data(), n, uint8_t{0});
+  const T margin_threshold = static_cast<T>(thresholds.margin);
+  for (int a = 0; a < 2; ++a) {
+    const AxisFrames& axis = roles.axes[a];
+    if (!axis.present) continue;
+    T* gray = s.gray.data();
+    T* weak = s.weak.data();
+    for (int plane = 0; plane < kPlanes; ++plane) {
+      std::fill_n(gray + plane * kTilePixels, n, T{0});
+      std::fill_n(weak + plane * kTilePixels, n, T{0});
+    }
+    const int num_bits = static_cast<int>(axis.bits.size());
+    const auto pattern = [&](int k) { return job.frames[axis.pattern[axis.bits[static_cast<size_t>(k)]]]; };
+    const auto inverse = [&](int k) {
+      return roles.inverses ? job.frames[axis.inverse[axis.bits[static_cast<size_t>(k)]]] : s.mid.data();
+    };
+    for (int k = 0; k < num_bits;) {
+      const int bit = axis.bits[static_cast<size_t>(k)];
+      const int next = k + 1 < num_bits ? axis.bits[static_cast<size_t>(k + 1)] : -1;
+      const bool pair = !thresholds.robust && next >= 0 && next / kBitsPerPlane == bit / kBitsPerPlane;
+      const int step = pair ? 2 : 1;
+      const ptrdiff_t plane_offset = static_cast<ptrdiff_t>(bit / kBitsPerPlane) * kTilePixels;
+      const T bit_value = static_cast<T>(1u << (bit % kBitsPerPlane));
+      if (pair) {
+        AccumulateTwoBits(pattern(k), inverse(k), pattern(k + 1), inverse(k + 1), n, bit_value,
+                          static_cast<T>(1u << (next % kBitsPerPlane)), margin_threshold, gray + plane_offset,
+                          weak + plane_offset, s.strong.data());
+      } else if (thresholds.robust) {
+        AccumulateBitRobust(pattern(k), inverse(k), n, bit_value, margin_threshold, s.direct.data(),
+                            s.global.data(), gray + plane_offset, weak + plane_offset, s.strong.data(),
+                            s.flags.data());
+      } else {
+        AccumulateBit(pattern(k), inverse(k), n, bit_value, margin_threshold, gray + plane_offset,
+                      weak + plane_offset, s.strong.data());
+      }
+      k += step;
+    }
+    ResolveAxis(axis, thresholds.tolerate_edge_bit, n, s);
+    if (!thresholds.subpixel) {
+      BlockCentres(axis, n, s, job.coordinate[a]);
+    } else {
+      BoundaryBits(axis, n, s);
+      std::fill_n(s.difference_up.data(), n, 0);
+      std::fill_n(s.difference_down.data(), n, 0);  // blocks at the projector's ends have no such boundary
+      for (const int bit : axis.bits) {
+        const T* p = job.frames[axis.pattern[bit]];
+        const T* q = roles.inverses ? job.frames[axis.inverse[bit]] : s.mid.data();
+        SelectDifferences(p, q, n, bit, s.bit_up.data(), s.bit_down.data(), s.difference_up.data(),
+                          s.difference_down.data());
+      }
+      PackAxis(n, roles.inverses ? 1 : 2, white, black, s);
+      std::memcpy(job.coordinate[a], s.packed.data(), static_cast<size_t>(n) * sizeof(uint32_t));
+    }
+  }
+
+  const T* __restrict strong = s.strong.data();
+  const uint8_t* __restrict flags = s.flags.data();
+  uint8_t* __restrict label = job.label;
+  float* __restrict confidence = job.confidence;
+  const int min_contrast = thresholds.contrast;
+  const int saturation = thresholds.saturation;
+  const float margin_scale = thresholds.margin_scale;
+  for (int i = 0; i < n; ++i) {
+    const int w = white[i];
+    const int contrast = w - static_cast<int>(black[i]);
+    const int f = flags[i];
+    int code = (f & kFlagOutOfRange) != 0 ? kLabelOutOfRange : kLabelValid;
+    code = (f & kFlagUncertain) != 0 ? kLabelUncertain : code;
+    code = contrast < min_contrast ? kLabelLowContrast : code;
+    code = w >= saturation ? kLabelSaturated : code;
+    label[i] = static_cast<uint8_t>(code);
+  }
+  for (int i = 0; i < n; ++i) {  // a separate loop: GCC does not vectorise the two together
+    const int contrast = Max(static_cast<int>(white[i]) - static_cast<int>(black[i]), 1);
+    const float ratio = static_cast<float>(static_cast<int>(strong[i])) * margin_scale / static_cast<float>(contrast);
+    const float clamped = Min(ratio, 1.0f);  // outside the conditional, or the loop does not vectorise
+    confidence[i] = label[i] == kLabelValid ? clamped : 0.0f;
+  }
+  if (thresholds.subpixel) return;  // the sub-pixel pass writes the coordinates
+  const float nan = std::numeric_limits<float>::quiet_NaN();
+  for (int a = 0; a < 2; ++a) {
+    float* __restrict coordinate = job.coordinate[a];
+    if (coordinate == nullptr) continue;
+    for (int i = 0; i < n; ++i) coordinate[i] = label[i] == kLabelValid ? coordinate[i] : nan;
+  }
+}
+
+STRIA_DECODE_CLONES void DecodeTile(const TileJob<uint8_t>& job) { DecodeTileImpl(job); }
+STRIA_DECODE_CLONES void DecodeTile(const TileJob<uint16_t>& job) { DecodeTileImpl(job); }
+
+template <typename T>
+void IntegerPass(const FrameRoles& roles, const Thresholds& thresholds, const std::vector<cv::Mat>& frames,
+                 int threads, CodeMap* result) {
+  const int width = frames[0].cols;
+  const int height = frames[0].rows;
+  bool continuous = true;
+  for (const cv::Mat& frame : frames) continuous = continuous && frame.isContinuous();
+  const int rows = continuous ? 1 : height;
+  const ptrdiff_t cols = continuous ? static_cast<ptrdiff_t>(width) * height : width;
+  const ptrdiff_t tiles_per_row = (cols + kTilePixels - 1) / kTilePixels;
+  const ptrdiff_t num_tiles = tiles_per_row * rows;
+  float* coordinate[2] = {result->HasU() ? result->u.ptr<float>() : nullptr,
+                          result->HasV() ? result->v.ptr<float>() : nullptr};
+  float* confidence = result->confidence.ptr<float>();
+  uint8_t* label = result->label.ptr<uint8_t>();
+
+#pragma omp parallel num_threads(threads)
+  {
+    TileScratch<T> scratch(roles, thresholds);
+    std::vector<const T*> pointers(frames.size());
+    TileJob<T> job;
+    job.roles = &roles;
+    job.thresholds = &thresholds;
+    job.frames = pointers.data();
+    job.scratch = &scratch;
+#pragma omp for schedule(dynamic, 1)
+    for (ptrdiff_t tile = 0; tile < num_tiles; ++tile) {
+      const int row = static_cast<int>(tile / tiles_per_row);
+      const ptrdiff_t col = (tile % tiles_per_row) * kTilePixels;
+      const ptrdiff_t offset = row * cols + col;
+      for (size_t f = 0; f < frames.size(); ++f) pointers[f] = frames[f].ptr<T>(row) + col;
+      job.n = static_cast<int>(std::min<ptrdiff_t>(kTilePixels, cols - col));
+      for (int a = 0; a < 2; ++a) job.coordinate[a] = coordinate[a] != nullptr ? coordinate[a] + offset : nullptr;
+      job.confidence = confidence + offset;
+      job.label = label + offset;
+      DecodeTile(job);
+    }
+  }
+}
+
+// ---- Sub-pixel pass: from packed codes (above) to coordinates ----
+
+STRIA_DECODE_INLINE uint32_t LoadWord(const float* at) {
+  uint32_t word;
+  std::memcpy(&word, at, sizeof(word));
+  return word;
+}
+
+STRIA_DECODE_INLINE bool IsEdge(int c0, int c1) { return c0 >= 0 && c1 >= 0 && (c1 - c0 == 1 || c0 - c1 == 1); }
+
+// Counts neighbour pairs of valid pixels whose codes differ by one block, horizontally and vertically, on every
+// kDirectionRowStep-th row. Returns true when stripes cross camera rows at least as often as columns.
+bool StripesCrossRows(const cv::Mat& packed, const cv::Mat& label) {
+  int64_t horizontal = 0;
+  int64_t vertical = 0;
+  const auto code = [](const uint8_t* l, const float* c, int x) {
+    return l[x] == kLabelValid ? PackedBlock(LoadWord(c + x)) : -1;
+  };
+  for (int y = 0; y + 1 < packed.rows; y += kDirectionRowStep) {
+    const float* c0 = packed.ptr<float>(y);
+    const float* c1 = packed.ptr<float>(y + 1);
+    const uint8_t* l0 = label.ptr<uint8_t>(y);
+    const uint8_t* l1 = label.ptr<uint8_t>(y + 1);
+    for (int x = 0; x + 1 < packed.cols; ++x) {
+      const int here = code(l0, c0, x);
+      horizontal += IsEdge(here, code(l0, c0, x + 1)) ? 1 : 0;
+      vertical += IsEdge(here, code(l1, c1, x)) ? 1 : 0;
+    }
+  }
+  return horizontal >= vertical;
+}
+
+// Turns one scanline of packed codes into coordinates (gray_decode.h). All passes but two carries are branch-free
+// loops over per-pixel arrays (they vectorise): codes; edge crossings between neighbours; the edge that opens
+// each pixel's run (forward carry) and the one that closes it (backward carry); the line through them, or for a
+// run with an edge on one side only the line through that edge and the next of its chain; a symmetric
+// triangular smoothing over linked pixels. Buffers are reused from line to line.
+class LineSolver {
+ public:
+  LineSolver(const AxisFrames& axis, int smoothing, int max_length)
+      : axis_(axis), smoothing_(smoothing), max_length_(max_length) {
+    const size_t size = static_cast<size_t>(max_length) + 2 * kMaxSmoothing + 1;
+    for (std::vector<float>* v : {&edge_x_, &edge_c_, &value_, &sum_}) v->assign(size, 0.0f);
+    for (std::vector<int>* v : {&codes_, &same_, &is_edge_, &left_, &right_, &link_, &half_width_}) v->assign(size, 0);
+  }
+
+  // words and labels of the line's n pixels (contiguous); writes n coordinates (NaN where invalid) to out.
+  STRIA_DECODE_INLINE void Solve(const uint32_t* words, const uint8_t* labels, int n, float* out) {
+    STRIA_CHECK_LE(n, max_length_);
+    FindEdges(words, labels, n);
+    CarryEdges(n);
+    Place(n, out);
+    if (smoothing_ > 0) Smooth(n, out);
+  }
+
+ private:
+  // codes (block, -1 where invalid), same (pixel i continues the run of i − 1) and, between pixels i and i + 1,
+  // the edge's position along the line and its projector coordinate (NaN position where the pair is no edge).
+  STRIA_DECODE_INLINE void FindEdges(const uint32_t* __restrict words, const uint8_t* __restrict labels, int n) {
+    int* __restrict codes = codes_.data();
+    int* __restrict same = same_.data();
+    float* __restrict edge_x = edge_x_.data();
+    float* __restrict edge_c = edge_c_.data();
+    int* __restrict is_edge = is_edge_.data();
+    const float nan = std::numeric_limits<float>::quiet_NaN();
+    const int lowest = axis_.lowest_bit;
+    for (int i = 0; i < n; ++i) codes[i] = labels[i] == kLabelValid ? PackedBlock(words[i]) : -1;
+    codes[n] = -1;
+    same[0] = 0;
+    for (int i = 1; i <= n; ++i) same[i] = (codes[i] >= 0) & (codes[i] == codes[i - 1]);
+    for (int i = 0; i + 1 < n; ++i) {
+      const int c0 = codes[i];
+      const int c1 = codes[i + 1];
+      const bool up = c1 - c0 == 1;
+      const bool edge = (c0 >= 0) & (c1 >= 0) & (up | (c0 - c1 == 1));
+      // Growing codes: the boundary above pixel i's block is the one below pixel i + 1's, and vice versa.
+      const float d0 = static_cast<float>(up ? PackedUp(words[i]) : PackedDown(words[i]));
+      const float d1 = static_cast<float>(up ? PackedDown(words[i + 1]) : PackedUp(words[i + 1]));
+      const float denominator = d0 - d1;
+      const float crossing = Clamp(d0 / (denominator == 0 ? 1.0f : denominator), 0.0f, 1.0f);
+      const float t = denominator == 0 ? 0.5f : crossing;
+      edge_x[i] = edge ? static_cast<float>(i) + t : nan;
+      edge_c[i] = static_cast<float>(Max(Max(c0, c1), 0) << lowest) - 0.5f;
+      is_edge[i] = edge;
+    }
+    edge_x[n - 1] = nan;
+    edge_c[n - 1] = 0;
+    is_edge[n - 1] = 0;
+  }
+
+  // left_[i]: the pixel pair of the edge that opens pixel i's run; right_[i]: of the edge that closes it; -1
+  // when the run ends at an invalid pixel, a code jump or the line's end. Integer selects: no branches.
+  STRIA_DECODE_INLINE void CarryEdges(int n) {
+    const int* __restrict same = same_.data();
+    const int* __restrict is_edge = is_edge_.data();
+    int* __restrict left = left_.data();
+    int* __restrict right = right_.data();
+    // carried = pair index + 1 (0 = none), updated by masks so that GCC emits no branch: edges are random.
+    int carried = 0;
+    left[0] = -1;
+    for (int i = 1; i < n; ++i) {
+      const int edge = is_edge[i - 1];
+      const int keep = same[i] & (edge ^ 1);
+      carried = (i & -edge) | (carried & -keep);
+      left[i] = carried - 1;
+    }
+    carried = 0;
+    right[n - 1] = -1;
+    for (int i = n - 2; i >= 0; --i) {
+      const int edge = is_edge[i];
+      const int keep = same[i + 1] & (edge ^ 1);
+      carried = ((i + 1) & -edge) | (carried & -keep);
+      right[i] = carried - 1;
+    }
+  }
+
+  // The line through a pixel's two edges, clamped to its block; the block's centre where that line is missing
+  // and no extrapolation applies; NaN where invalid. link_[i]: pixels i and i + 1 are both refined and their
+  // codes differ by at most one (smoothing may cross the pair).
+  STRIA_DECODE_INLINE void Place(int n, float* __restrict out) {
+    const int* __restrict codes = codes_.data();
+    const int* __restrict left = left_.data();
+    const int* __restrict right = right_.data();
+    const float* __restrict edge_x = edge_x_.data();
+    const float* __restrict edge_c = edge_c_.data();
+    const float nan = std::numeric_limits<float>::quiet_NaN();
+    for (int i = 0; i < n; ++i) {
+      const int l = left[i];
+      const int r = right[i];
+      const int l0 = Max(l, 0);  // loads stay unconditional (gathers)
+      const int r0 = Max(r, 0);
+      const float lx = edge_x[l0];
+      const float rx = edge_x[r0];
+      const float lc = edge_c[l0];
+      const float rc = edge_c[r0];
+      const float span = rx - lx;
+      const bool both = (l >= 0) & (r >= 0) & (std::abs(span) > 1e-3f);
+      // A run with an edge on one side only: the line through that edge ("near") and the next one of its
+      // chain ("far": on the far side of the neighbouring run, stepping the code the same way).
+      const int near = l >= 0 ? l : r;
+      const int near0 = Max(near, 0);
+      const int far = l >= 0 ? left[near0] : right[near0 + 1];
+      const int far0 = Max(far, 0);
+      const float near_x = edge_x[near0];
+      const float far_x = edge_x[far0];
+      const float near_c = edge_c[near0];
+      const float far_c = edge_c[far0];
+      const float outer_span = near_x - far_x;
+      const bool chained = (near >= 0) & (far >= 0) & (std::abs(outer_span) > 1e-3f) &
+                           (codes[far0 + 1] - codes[far0] == codes[near0 + 1] - codes[near0]);
+      // One division: the line through (lx, lc), (rx, rc), else through (far, near).
+      const float x0 = both ? lx : near_x;
+      const float c0 = both ? lc : near_c;
+      const float rise = both ? rc - lc : near_c - far_c;
+      const float run = both ? span : (chained ? outer_span : 1.0f);
+      const float value = c0 + (static_cast<float>(i) - x0) * rise / run;
+      out[i] = both | chained ? value : nan;
+    }
+    const int lowest = axis_.lowest_bit;
+    const int block_size = 1 << lowest;
+    const int last_pixel = axis_.size - 1;
+    int* __restrict refined = half_width_.data();  // reused as scratch until Smooth
+    for (int i = 0; i < n; ++i) {
+      const int c = codes[i];
+      const int block_start = Max(c, 0) << lowest;  // c = -1 (invalid): any value, replaced by NaN
+      const int block_end = Min(block_start + block_size - 1, last_pixel);
+      const float clamped = Clamp(out[i], static_cast<float>(block_start) - 0.5f, static_cast<float>(block_end) + 0.5f);
+      const float centre = 0.5f * static_cast<float>(block_start + block_end);
+      const bool is_refined = (c >= 0) & !std::isnan(out[i]);
+      refined[i] = is_refined;
+      out[i] = c < 0 ? nan : (is_refined ? clamped : centre);
+    }
+    refined[n] = 0;
+    int* __restrict link = link_.data() + kMaxSmoothing;  // padded for Smooth's windows
+    for (int i = 0; i < n; ++i) {
+      const int step = codes[i + 1] - codes[i];
+      link[i] = refined[i] & refined[i + 1] & (step >= -1) & (step <= 1);
+    }
+  }
+
+  // out[i] = Σ_{|m| ≤ h} (h + 1 − |m|) out[i + m] / (h + 1)², with h ≤ smoothing_ the largest half-width whose
+  // window is linked throughout: exact where the coordinates are linear along the line.
+  STRIA_DECODE_INLINE void Smooth(int n, float* __restrict out) {
+    const int* __restrict link = link_.data() + kMaxSmoothing;
+    int* __restrict half_width = half_width_.data();
+    float* __restrict value = value_.data() + kMaxSmoothing;
+    float* __restrict sum = sum_.data();
+    for (int m = 1; m <= smoothing_; ++m) link_[static_cast<size_t>(kMaxSmoothing - m)] = 0;
+    for (int m = 0; m <= smoothing_; ++m) link_[static_cast<size_t>(kMaxSmoothing + n - 1 + m)] = 0;
+    for (int m = 1; m <= smoothing_; ++m) value[-m] = value[n - 1 + m] = 0;
+    for (int i = 0; i < n; ++i) value[i] = std::isnan(out[i]) ? 0.0f : out[i];
+    for (int i = 0; i < n; ++i) half_width[i] = 0;
+    for (int h = 1; h <= smoothing_; ++h) {  // window ±h linked: pairs i − h .. i + h − 1
+      for (int i = 0; i < n; ++i) {
+        const int grows = (half_width[i] == h - 1) & (link[i - h] != 0) & (link[i + h - 1] != 0);
+        half_width[i] += grows;
+      }
+    }
+    for (int i = 0; i < n; ++i) sum[i] = static_cast<float>(half_width[i] + 1) * value[i];
+    for (int m = 1; m <= smoothing_; ++m) {
+      for (int i = 0; i < n; ++i) {
+        sum[i] += static_cast<float>(Max(half_width[i] + 1 - m, 0)) * (value[i - m] + value[i + m]);
+      }
+    }
+    for (int i = 0; i < n; ++i) {
+      const int h = half_width[i];
+      const float smoothed = sum[i] / static_cast<float>((h + 1) * (h + 1));
+      const float original = out[i];
+      out[i] = h > 0 ? smoothed : original;
+    }
+  }
+
+  const AxisFrames& axis_;
+  const int smoothing_;
+  const int max_length_;
+  std::vector<int> codes_, same_;                    // per pixel (codes one past the line: -1)
+  std::vector<float> edge_x_, edge_c_;               // per pixel pair
+  std::vector<int> is_edge_;                         // per pixel pair
+  std::vector<int> left_, right_;                    // per pixel: pixel pair of the run's opening, closing edge
+  std::vector<int> link_, half_width_;               // per pixel (link_ offset by kMaxSmoothing: padding)
+  std::vector<float> value_, sum_;                   // smoothing buffers, value_ padded by kMaxSmoothing
+};
+
+STRIA_DECODE_CLONES void SolveLine(LineSolver& solver, const uint32_t* words, const uint8_t* labels, int n,
+                                   float* out) {
+  solver.Solve(words, labels, n, out);
+}
+
+// Scanlines along camera rows.
+void RefineRows(const AxisFrames& axis, int smoothing, int threads, const cv::Mat& label, cv::Mat* coordinate) {
+  const int width = label.cols;
+#pragma omp parallel num_threads(threads)
+  {
+    std::vector<uint32_t> words(static_cast<size_t>(width));
+    std::vector<float> out(static_cast<size_t>(width));
+    LineSolver solver(axis, smoothing, width);
+#pragma omp for schedule(dynamic, kRowsPerTask)
+    for (int y = 0; y < label.rows; ++y) {
+      float* row = coordinate->ptr<float>(y);
+      std::memcpy(words.data(), row, static_cast<size_t>(width) * sizeof(uint32_t));
+      SolveLine(solver, words.data(), label.ptr<uint8_t>(y), width, out.data());
+      std::memcpy(row, out.data(), static_cast<size_t>(width) * sizeof(float));
+    }
+  }
+}
+
+// Scanlines along camera columns, in bands of kBandColumns: the band is gathered row by row (contiguous
+// reads) into column-major buffers, solved column by column, and scattered back.
+void RefineColumns(const AxisFrames& axis, int smoothing, int threads, const cv::Mat& label, cv::Mat* coordinate) {
+  const int width = label.cols;
+  const int height = label.rows;
+  const int bands = (width + kBandColumns - 1) / kBandColumns;
+#pragma omp parallel num_threads(threads)
+  {
+    const size_t band_size = static_cast<size_t>(kBandColumns) * static_cast<size_t>(height);
+    std::vector<uint32_t> words(band_size);
+    std::vector<uint8_t> labels(band_size);
+    std::vector<float> out(band_size);
+    LineSolver solver(axis, smoothing, height);
+#pragma omp for schedule(dynamic, 1)
+    for (int band = 0; band < bands; ++band) {
+      const int x0 = band * kBandColumns;
+      const int columns = std::min(kBandColumns, width - x0);
+      for (int y = 0; y < height; ++y) {
+        const float* c = coordinate->ptr<float>(y) + x0;
+        const uint8_t* l = label.ptr<uint8_t>(y) + x0;
+        for (int b = 0; b < columns; ++b) {
+          words[static_cast<size_t>(b) * height + y] = LoadWord(c + b);
+          labels[static_cast<size_t>(b) * height + y] = l[b];
+        }
+      }
+      for (int b = 0; b < columns; ++b) {
+        const size_t offset = static_cast<size_t>(b) * height;
+        SolveLine(solver, words.data() + offset, labels.data() + offset, height, out.data() + offset);
+      }
+      for (int y = 0; y < height; ++y) {
+        float* c = coordinate->ptr<float>(y) + x0;
+        for (int b = 0; b < columns; ++b) c[b] = out[static_cast<size_t>(b) * height + y];
+      }
+    }
+  }
+}
+
+void SubpixelPass(const FrameRoles& roles, int smoothing, int threads, CodeMap* result) {
+  for (int a = 0; a < 2; ++a) {
+    const AxisFrames& axis = roles.axes[a];
+    if (!axis.present) continue;
+    cv::Mat* coordinate = a == 0 ? &result->u : &result->v;
+    if (StripesCrossRows(*coordinate, result->label)) {
+      RefineRows(axis, smoothing, threads, result->label, coordinate);
+    } else {
+      RefineColumns(axis, smoothing, threads, result->label, coordinate);
+    }
+  }
+}
+
+}  // namespace
+
+std::string GrayDecodeOptions::Check() const {
+  STRIA_CHECK_OPTION_GE(min_contrast, 0.0);
+  STRIA_CHECK_OPTION_LT(min_contrast, 1.0);
+  STRIA_CHECK_OPTION_GE(min_bit_margin, 0.0);
+  STRIA_CHECK_OPTION_LT(min_bit_margin, 1.0);
+  STRIA_CHECK_OPTION_GT(saturation, 0.0);
+  STRIA_CHECK_OPTION_LE(saturation, 1.0);
+  STRIA_CHECK_OPTION_GE(subpixel_smoothing, 0);
+  STRIA_CHECK_OPTION_LE(subpixel_smoothing, kMaxSmoothing);
+  STRIA_CHECK_OPTION_GE(robust_high_frequency_bits, 1);
+  STRIA_CHECK_OPTION_LE(robust_high_frequency_bits, kMaxBitsPerAxis);
+  STRIA_CHECK_OPTION_GE(projector_black_level, 0.0);
+  STRIA_CHECK_OPTION_LT(projector_black_level, 1.0);
+  STRIA_CHECK_OPTION_GE(min_direct, 0.0);
+  STRIA_CHECK_OPTION_LT(min_direct, 1.0);
+  STRIA_CHECK_OPTION_GE(threads, 0);
+  return {};
+}
+
+CodeMap DecodeGray(const GrayCodeOptions& code, const std::vector<cv::Mat>& frames,
+                   const GrayDecodeOptions& options) {
+  CodeMap result;
+  DecodeGray(code, frames, options, &result);
+  return result;
+}
+
+void DecodeGray(const GrayCodeOptions& code, const std::vector<cv::Mat>& frames, const GrayDecodeOptions& options,
+                CodeMap* result) {
+  STRIA_CHECK(result != nullptr);
+  const std::vector<GrayFrame> sequence = GrayCodeFrames(code);
+  ThrowIfInvalid(options, "GrayDecodeOptions");
+  if (options.robust_bits && !code.inverses) {
+    ThrowInputError("GrayDecodeOptions", "robust_bits needs a Gray-code sequence with inverse patterns",
+                    "Capture with inverses or set robust_bits to false");
+  }
+  STRIA_CHECK_EQ(frames.size(), sequence.size()) << "frames given for the Gray-code sequence";
+  STRIA_CHECK(!frames[0].empty()) << "frame 0 is empty";
+  const int type = frames[0].type();
+  STRIA_CHECK(type == CV_8UC1 || type == CV_16UC1) << "frames must be CV_8UC1 or CV_16UC1, got type " << type;
+  for (size_t i = 1; i < frames.size(); ++i) {
+    STRIA_CHECK(frames[i].size() == frames[0].size() && frames[i].type() == type)
+        << "frame " << i << " is " << frames[i].cols << "x" << frames[i].rows << " type " << frames[i].type()
+        << ", frame 0 is " << frames[0].cols << "x" << frames[0].rows << " type " << type;
+  }
+
+  const FrameRoles roles = MakeFrameRoles(code, sequence, options.robust_high_frequency_bits);
+  const bool eight_bit = type == CV_8UC1;
+  const Thresholds thresholds = MakeThresholds(options, code.inverses, eight_bit ? 255 : 65535);
+  const int threads = options.threads > 0 ? options.threads : omp_get_max_threads();
+
+  result->projector_width = code.projector_width;
+  result->projector_height = code.projector_height;
+  const cv::Size size = frames[0].size();
+  if (code.columns) {
+    CreateMap(size, CV_32FC1, &result->u);
+  } else {
+    result->u.release();
+  }
+  if (code.rows) {
+    CreateMap(size, CV_32FC1, &result->v);
+  } else {
+    result->v.release();
+  }
+  CreateMap(size, CV_32FC1, &result->confidence);
+  CreateMap(size, CV_8UC1, &result->label);
+  if (eight_bit) {
+    IntegerPass<uint8_t>(roles, thresholds, frames, threads, result);
+  } else {
+    IntegerPass<uint16_t>(roles, thresholds, frames, threads, result);
+  }
+  if (options.subpixel) SubpixelPass(roles, options.subpixel_smoothing, threads, result);
+}
+
+}  // namespace stria
+
