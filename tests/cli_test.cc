@@ -72,7 +72,7 @@ TEST(CliTest, SimulateThenReconstructAPlaneMeetsTheAccuracyTargets) {
   result = RunStria("reconstruct " + session + " --out " + session + "/reconstruction --fit-plane");
   ASSERT_EQ(result.status, 0) << result.output;
   EXPECT_THAT(result.output, HasSubstr("coverage"));
-  for (const char* file : {"cloud.ply", "depth.tiff", "u.png", "v.png", "confidence.png", "depth.png",
+  for (const char* file : {"cloud.ply", "depth.tiff", "gap.tiff", "u.png", "v.png", "confidence.png", "depth.png",
                            "report.json"}) {
     EXPECT_TRUE(fs::exists(session + "/reconstruction/" + file)) << file;
   }

@@ -30,6 +30,10 @@ int RunReconstruct(int argc, char** argv) {
   flags.AddBool("subpixel", &subpixel, "sub-pixel projector coordinates from stripe edges");
   flags.AddBool("robust-bits", &options.decode.robust_bits,
                 "classify bits robustly under indirect light (Xu & Aliaga 2007)");
+  bool filter = !options.skip_filter;
+  flags.AddBool("filter", &filter, "remove pixels that disagree with their neighbours (mixed pixels at edges)");
+  flags.AddDouble("filter-max-deviation", &options.filter.max_deviation_px,
+                  "filter: largest disagreement kept, projector px");
   flags.AddDouble("max-gap", &options.triangulate.max_gap_mm, "ray-ray: drop points whose rays miss by more, mm");
   flags.AddDouble("min-depth", &options.triangulate.min_depth_mm, "nearest depth kept, mm");
   flags.AddDouble("max-depth", &options.triangulate.max_depth_mm, "farthest depth kept, mm");
@@ -38,6 +42,7 @@ int RunReconstruct(int argc, char** argv) {
   flags.Require("out");
   if (!flags.Parse(argc, argv, 2)) return 0;
   options.decode.subpixel = subpixel;
+  options.skip_filter = !filter;
   const ReconstructSummary summary = Reconstruct(session, out, options);
   std::printf("%s\n", summary.BriefReport().c_str());
   return 0;

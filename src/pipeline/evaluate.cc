@@ -56,10 +56,16 @@ Evaluation EvaluateAgainstTruth(const CodeMap& codes, const DepthResult& depth, 
   int gross = 0;
   std::map<int, std::vector<Eigen::Vector3d>> surface_points;
   const bool has_surface_ids = !truth.surface_id.empty();
+  const bool has_mixed = !truth.mixed.empty();
   for (int y = 0; y < truth.label.rows; ++y) {
     for (int x = 0; x < truth.label.cols; ++x) {
-      const bool lit = truth.label.at<uint8_t>(y, x) == static_cast<uint8_t>(TruthLabel::kLit);
       const bool decoded = codes.label.at<uint8_t>(y, x) == static_cast<uint8_t>(CodeLabel::kValid);
+      if (has_mixed && truth.mixed.at<uint8_t>(y, x) != 0) {
+        ++result.mixed_pixels;
+        result.decoded_mixed_pixels += decoded ? 1 : 0;
+        continue;
+      }
+      const bool lit = truth.label.at<uint8_t>(y, x) == static_cast<uint8_t>(TruthLabel::kLit);
       result.lit_pixels += lit ? 1 : 0;
       if (!decoded) continue;
       ++result.decoded_pixels;

@@ -20,7 +20,12 @@ struct SurfaceEvaluation {
   double radius_error_mm = 0;  // sphere: fitted minus true radius
 };
 
+// Per-pixel figures are over pixels whose whole area sees one surface, all of it lit or all of it not
+// (GroundTruth::mixed == 0): a mixed pixel at an occlusion edge has no one true coordinate. Mixed pixels are
+// counted apart.
 struct Evaluation {
+  int mixed_pixels = 0;          // pixels the truth marks mixed
+  int decoded_mixed_pixels = 0;  // of those, decoded
   int lit_pixels = 0;        // truly lit pixels
   int decoded_pixels = 0;    // decoded pixels (anywhere)
   int decoded_lit_pixels = 0;

@@ -81,10 +81,12 @@ void WriteReport(const std::string& path, const ReconstructSummary& summary) {
   json.BeginObject();
   json.Add("session", summary.session).Add("view", summary.view);
   json.Add("camera_width", summary.camera_width).Add("camera_height", summary.camera_height);
-  json.Add("decoded_pixels", summary.decoded_pixels).Add("points", summary.points);
+  json.Add("decoded_pixels", summary.decoded_pixels).Add("filtered_pixels", summary.filtered_pixels);
+  json.Add("points", summary.points);
   if (summary.has_truth) {
     const Evaluation& e = summary.evaluation;
     json.Add("lit_pixels", e.lit_pixels);
+    json.Add("mixed_pixels", e.mixed_pixels).Add("decoded_mixed_pixels", e.decoded_mixed_pixels);
     json.Add("coverage", e.coverage);
     json.Add("u_rms_px", e.u_rms_px).Add("v_rms_px", e.v_rms_px);
     json.Add("u_p95_px", e.u_p95_px).Add("v_p95_px", e.v_p95_px);
@@ -127,6 +129,8 @@ std::string ReconstructOptions::Check() const {
   STRIA_CHECK_OPTION_GE(view, 0);
   std::string violation = decode.Check();
   if (!violation.empty()) return "decode." + violation;
+  violation = filter.Check();
+  if (!violation.empty()) return "filter." + violation;
   violation = triangulate.Check();
   if (!violation.empty()) return "triangulate." + violation;
   return {};
@@ -200,6 +204,11 @@ ReconstructSummary Reconstruct(const std::string& session_folder, const std::str
     codes = DecodeGray(code, frames, options.decode);
   }
   frames.clear();
+  if (!options.skip_filter) {
+    StageTimer timer(&summary.stages, "filter");
+    summary.filtered_pixels = FilterInconsistentCodes(options.filter, &codes);
+    STRIA_LOG(Info) << summary.filtered_pixels << " pixels disagree with their neighbours and were removed";
+  }
   summary.decoded_pixels = codes.NumValid();
   STRIA_LOG(Info) << summary.decoded_pixels << " of " << codes.label.total() << " pixels decoded";
 
@@ -220,6 +229,7 @@ ReconstructSummary Reconstruct(const std::string& session_folder, const std::str
     const fs::path out(out_folder);
     WriteCloudPly((out / "cloud.ply").string(), depth, colour);
     WriteFloatTiff((out / "depth.tiff").string(), depth.depth);
+    WriteFloatTiff((out / "gap.tiff").string(), depth.gap);
     if (codes.HasU()) WriteFloatTiff((out / "u.tiff").string(), codes.u);
     if (codes.HasV()) WriteFloatTiff((out / "v.tiff").string(), codes.v);
     WriteFloatTiff((out / "confidence.tiff").string(), codes.confidence);

@@ -4,6 +4,7 @@
 
 #include <string>
 
+#include "decode/code_filter.h"
 #include "decode/gray_decode.h"
 #include "pipeline/evaluate.h"
 #include "triangulate/triangulate.h"
@@ -12,6 +13,8 @@ namespace stria {
 
 struct ReconstructOptions {
   GrayDecodeOptions decode;
+  CodeFilterOptions filter;     // removes mixed pixels at edges (decode/code_filter.h)
+  bool skip_filter = false;
   TriangulateOptions triangulate;
   std::string calibration_path;  // empty: the calibration recorded with the session (manifest `calibration`)
   int view = 0;                  // which view of the session
@@ -30,7 +33,8 @@ struct ReconstructSummary {
   std::string session;
   int view = 0;
   int camera_width = 0, camera_height = 0;
-  int decoded_pixels = 0;
+  int decoded_pixels = 0;   // valid after the filter
+  int filtered_pixels = 0;  // removed by the filter as inconsistent with their neighbours
   int points = 0;
   std::vector<StageTime> stages;
   bool has_truth = false;
@@ -44,7 +48,8 @@ struct ReconstructSummary {
 };
 
 // Reads the session at `session_folder`, reconstructs `options.view` and writes into `out_folder`: cloud.ply,
-// depth.tiff, u.tiff / v.tiff / confidence.tiff (where decoded), u.png, v.png, confidence.png, depth.png
+// depth.tiff, gap.tiff (ray-ray triangulation gap, mm), u.tiff / v.tiff / confidence.tiff (where decoded),
+// u.png, v.png, confidence.png, depth.png
 // (with write_previews) and report.json. Throws InputError for a bad session, calibration or output folder.
 ReconstructSummary Reconstruct(const std::string& session_folder, const std::string& out_folder,
                                const ReconstructOptions& options = {});

@@ -66,15 +66,17 @@ TEST_P(ReconstructSceneTest, MeetsTargetsAgainstTruth) {
   }
 }
 
-// The plane's figures are the targets; the others hold what the same decoder reaches with occlusion
-// boundaries, curvature and steep faces (docs/results.md lists the measured values these bound).
+// The plane's figures are the targets (coverage >= 99 %, u and v RMS <= 0.1 px, gross errors <= 0.1 %,
+// plane RMS <= 0.15 mm); the V-groove and the box meet them too. The sphere's limbs and the step's risers are
+// seen at grazing angles, where a camera pixel spans several projector columns and the stripe edges that the
+// sub-pixel step needs run closer than a pixel: their bounds are looser. docs/results.md lists what was measured.
 INSTANTIATE_TEST_SUITE_P(Scenes, ReconstructSceneTest,
                          testing::Values(SceneCase{"plane", false, 0.99, 0.1, 0.001, 0.15, 0.15},
                                          SceneCase{"plane", true, 0.99, 0.1, 0.001, 0.15, 0.15},
-                                         SceneCase{"sphere", false, 0.98, 0.1, 0.002, 0.2, 0.15},
-                                         SceneCase{"step", false, 0.98, 0.1, 0.002, 0.2, 0.15},
-                                         SceneCase{"vgroove", false, 0.98, 0.1, 0.002, 0.2, 0.15},
-                                         SceneCase{"box", false, 0.98, 0.1, 0.002, 0.2, 0.15}),
+                                         SceneCase{"vgroove", false, 0.99, 0.1, 0.001, 0.15, 0.15},
+                                         SceneCase{"box", false, 0.99, 0.1, 0.001, 0.15, 0.15},
+                                         SceneCase{"sphere", false, 0.99, 0.15, 0.001, 0.2, 0.2},
+                                         SceneCase{"step", false, 0.99, 0.1, 0.002, 0.1, 0.1}),
                          Name);
 
 TEST(ReconstructTest, BunnyIsReported) {
@@ -90,8 +92,8 @@ TEST(ReconstructTest, BunnyIsReported) {
   SimulateSession(rig, ToSpec(code), folder + "/session");
   const ReconstructSummary summary = Reconstruct(folder + "/session", folder + "/out");
   std::printf("%s\n", summary.BriefReport().c_str());
-  EXPECT_GE(summary.evaluation.coverage, 0.95);
-  EXPECT_LE(summary.evaluation.depth_rms_mm, 0.5);
+  EXPECT_GE(summary.evaluation.coverage, 0.99);
+  EXPECT_LE(summary.evaluation.depth_rms_mm, 0.1);
 }
 
 TEST(ReconstructTest, CalibrationOfAnotherCameraIsRefused) {

@@ -116,8 +116,9 @@ void WriteGroundTruth(const std::string& folder, const GroundTruth& truth) {
   STRIA_CHECK_EQ(truth.normal.type(), CV_32FC3);
   STRIA_CHECK_EQ(truth.label.type(), CV_8UC1);
   STRIA_CHECK_EQ(truth.surface_id.type(), CV_16UC1);
+  STRIA_CHECK_EQ(truth.mixed.type(), CV_8UC1);
   STRIA_CHECK(truth.v.size() == size && truth.depth.size() == size && truth.normal.size() == size &&
-              truth.label.size() == size && truth.surface_id.size() == size);
+              truth.label.size() == size && truth.surface_id.size() == size && truth.mixed.size() == size);
   MakeDirectories(folder);
   WriteFloatTiff(Join(folder, "u.tiff"), truth.u);
   WriteFloatTiff(Join(folder, "v.tiff"), truth.v);
@@ -125,6 +126,7 @@ void WriteGroundTruth(const std::string& folder, const GroundTruth& truth) {
   WriteFloatTiff(Join(folder, "normal.tiff"), truth.normal);
   WritePng(Join(folder, "label.png"), truth.label);
   WritePng(Join(folder, "surface_id.png"), truth.surface_id);
+  WritePng(Join(folder, "mixed.png"), truth.mixed);
   WriteFileAtomic(Join(folder, "scene.yaml"), SceneYaml(truth));
   WriteCalibration(Join(folder, "calibration.yaml"), truth.calibration);
 }
@@ -144,6 +146,7 @@ GroundTruth ReadGroundTruth(const std::string& folder) {
                                                    "; labels are 0 (background), 1 (shadow) and 2 (lit)");
   }
   truth.surface_id = ReadMap(Join(folder, "surface_id.png"), CV_16UC1, size, "a 16-bit grey PNG");
+  truth.mixed = ReadMap(Join(folder, "mixed.png"), CV_8UC1, size, "an 8-bit grey PNG");
   ReadSceneYaml(Join(folder, "scene.yaml"), &truth);
   const std::string calibration_path = Join(folder, "calibration.yaml");
   truth.calibration = ReadCalibration(calibration_path);

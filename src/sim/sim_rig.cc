@@ -103,6 +103,10 @@ bool UndistortPixel(const LensModel& lens, const Eigen::Vector2d& pixel, const E
   return true;
 }
 
+// A pixel whose subsamples' depths spread over more than this many pixel footprints (depth / fx) straddles an
+// occlusion edge: a surface steeper than about 84 degrees to the ray, or two layers of one mesh.
+constexpr double kOcclusionDepthRatio = 10.0;
+
 // The pieces of the rig every ray needs.
 struct TraceContext {
   const Scene* scene = nullptr;
@@ -348,7 +352,9 @@ SimRig::SimRig(const SimRigOptions& options) : options_(options) {
   truth_.normal.create(height, width, CV_32FC3);
   truth_.label.create(height, width, CV_8UC1);
   truth_.surface_id.create(height, width, CV_16UC1);
-  for (cv::Mat* map : {&truth_.u, &truth_.v, &truth_.depth, &truth_.normal, &truth_.label, &truth_.surface_id}) {
+  truth_.mixed.create(height, width, CV_8UC1);
+  for (cv::Mat* map : {&truth_.u, &truth_.v, &truth_.depth, &truth_.normal, &truth_.label, &truth_.surface_id,
+                       &truth_.mixed}) {
     AdviseHugePages(map->data, map->total() * map->elemSize());
   }
   truth_.primitives = scene_->Primitives();
@@ -368,6 +374,11 @@ SimRig::SimRig(const SimRigOptions& options) : options_(options) {
     int chain = 0;  // pixels of the row traced so far without a failure
     for (int col = 0; col < width; ++col) {
       Sample* sample = &samples_[(static_cast<size_t>(row) * width + col) * per_pixel];
+      int first_surface = -1;
+      TruthLabel first_label = TruthLabel::kBackground;
+      bool mixed = false;
+      double min_z = std::numeric_limits<double>::infinity();
+      double max_z = -min_z;
       for (int sy = 0; sy < s; ++sy) {
         for (int sx = 0; sx < s; ++sx, ++sample) {
           const int k = sy * s + sx;
@@ -379,6 +390,16 @@ SimRig::SimRig(const SimRigOptions& options) : options_(options) {
             chain = -1;
           }
           if (centre_is_subsample && sx == s / 2 && sy == s / 2) centre = trace;
+          if (k == 0) {
+            first_surface = trace.surface_id;
+            first_label = trace.label;
+          } else {
+            mixed |= trace.surface_id != first_surface || trace.label != first_label;
+          }
+          if (trace.label != TruthLabel::kBackground) {
+            min_z = std::min(min_z, trace.point.z());
+            max_z = std::max(max_z, trace.point.z());
+          }
           const bool seen = trace.label != TruthLabel::kBackground;
           sample->u = static_cast<float>(trace.projector_pixel.x());
           sample->v = static_cast<float>(trace.projector_pixel.y());
@@ -404,6 +425,10 @@ SimRig::SimRig(const SimRigOptions& options) : options_(options) {
                                  static_cast<float>(centre.normal.z()));
       truth_.label.at<uint8_t>(row, col) = static_cast<uint8_t>(centre.label);
       truth_.surface_id.at<uint16_t>(row, col) = static_cast<uint16_t>(centre.surface_id);
+      // A self-occlusion edge of one surface (the bunny's ear before its body): depths within the pixel that
+      // differ by far more than its footprint.
+      mixed |= max_z - min_z > kOcclusionDepthRatio * min_z / camera.fx;
+      truth_.mixed.at<uint8_t>(row, col) = mixed ? 1 : 0;
     }
   }
   if (failed_row >= 0) {

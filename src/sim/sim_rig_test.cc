@@ -375,6 +375,36 @@ TEST(SimRig, SphereTruthIsExact) {
   EXPECT_NEAR(sphere_pixels, kPi * radius_px * radius_px, 0.05 * kPi * radius_px * radius_px);
 }
 
+// A pixel is mixed exactly when the rays over its area (the 2x2 subsamples at ±1/4 px) see different surfaces
+// or lit and unlit parts; on the sphere that is its silhouette and the edges of its shadow.
+TEST(SimRig, MixedPixelsAreThoseWhoseAreaSeesTwoThings) {
+  const SimRigOptions options = SmallOptions("sphere", 2);
+  const SimRig sim(options);
+  const GroundTruth& truth = sim.truth();
+  ASSERT_EQ(truth.mixed.type(), CV_8UC1);
+  int mixed = 0;
+  for (int row = 0; row < truth.u.rows; ++row) {
+    for (int col = 0; col < truth.u.cols; ++col) {
+      bool disagree = false;
+      SimRayTrace first;
+      double min_z = 1e9, max_z = -1e9;
+      for (int k = 0; k < 4; ++k) {
+        const Eigen::Vector2d at(col + ((k % 2) ? 0.25 : -0.25), row + ((k / 2) ? 0.25 : -0.25));
+        const SimRayTrace trace = sim.TracePixel(at);
+        if (k == 0) first = trace;
+        disagree |= trace.surface_id != first.surface_id || trace.label != first.label;
+        min_z = std::min(min_z, trace.point.z());
+        max_z = std::max(max_z, trace.point.z());
+      }
+      // The other cause: depths spread over more than 10 pixel footprints (the sphere's limb).
+      disagree |= max_z - min_z > 10 * min_z / options.rig.camera.fx;
+      ASSERT_EQ(truth.mixed.at<uint8_t>(row, col), disagree ? 1 : 0) << "pixel " << col << ", " << row;
+      mixed += disagree ? 1 : 0;
+    }
+  }
+  EXPECT_GT(mixed, 0);
+}
+
 TEST(SimRig, SphereShadowsAreReal) {
   const SimRigOptions options = SmallOptions("sphere");
   const SimRig sim(options);
