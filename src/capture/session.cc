@@ -4,7 +4,6 @@
 #include <charconv>
 #include <cmath>
 #include <cstdio>
-#include <ctime>
 #include <filesystem>
 #include <map>
 #include <optional>
@@ -18,6 +17,7 @@
 #include "util/file_util.h"
 #include "util/image_io.h"
 #include "util/logging.h"
+#include "util/time_util.h"
 
 namespace stria {
 namespace {
@@ -251,15 +251,6 @@ std::string DoubleText(double value) {
   return std::string(buffer, result.ptr);
 }
 
-std::string NowIso8601() {
-  const std::time_t now = std::time(nullptr);
-  std::tm utc{};
-  gmtime_r(&now, &utc);
-  char buffer[32];
-  std::strftime(buffer, sizeof(buffer), "%Y-%m-%dT%H:%M:%SZ", &utc);
-  return buffer;
-}
-
 // Keeps pattern names safe as parts of file names.
 std::string FileNamePart(const std::string& name) {
   std::string part = name;
@@ -437,7 +428,7 @@ SessionWriter::SessionWriter(const std::string& folder, SessionManifest manifest
   STRIA_CHECK_GT(manifest_.projector.height, 0);
   num_patterns_ = NumPatterns(manifest_.patterns);
   manifest_.format_version = kFormatVersion;
-  if (manifest_.created.empty()) manifest_.created = NowIso8601();
+  if (manifest_.created.empty()) manifest_.created = UtcNowIso8601();
   if (manifest_.software.empty()) manifest_.software = std::string("stria ") + STRIA_VERSION;
 
   if (HoldsSession(folder_)) {

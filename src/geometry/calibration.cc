@@ -1,7 +1,6 @@
 #include "geometry/calibration.h"
 
 #include <cmath>
-#include <ctime>
 #include <filesystem>
 #include <initializer_list>
 #include <sstream>
@@ -15,6 +14,7 @@
 #include "util/file_util.h"
 #include "util/logging.h"
 #include "util/options.h"
+#include "util/time_util.h"
 
 namespace stria {
 namespace {
@@ -176,15 +176,6 @@ cv::Mat DistortionRow(const LensModel& lens) {
   cv::Mat row(1, static_cast<int>(kNumStriaDistortion), CV_64F);
   for (size_t i = 0; i < kNumStriaDistortion; ++i) row.at<double>(0, static_cast<int>(i)) = lens.dist[i];
   return row;
-}
-
-std::string UtcNowIso8601() {
-  const std::time_t now = std::time(nullptr);
-  std::tm utc{};
-  gmtime_r(&now, &utc);
-  char text[32];
-  std::strftime(text, sizeof(text), "%Y-%m-%dT%H:%M:%SZ", &utc);
-  return text;
 }
 
 void WriteLens(const std::string& prefix, const LensModel& lens, cv::FileStorage* storage) {

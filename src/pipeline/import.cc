@@ -1,6 +1,5 @@
 #include "pipeline/import.h"
 
-#include <ctime>
 #include <filesystem>
 
 #include <opencv2/core.hpp>
@@ -13,20 +12,12 @@
 #include "util/image_io.h"
 #include "util/logging.h"
 #include "util/options.h"
+#include "util/time_util.h"
 
 namespace stria {
 namespace {
 
 namespace fs = std::filesystem;
-
-std::string NowIso() {
-  const std::time_t now = std::time(nullptr);
-  std::tm utc{};
-  gmtime_r(&now, &utc);
-  char buffer[32];
-  std::strftime(buffer, sizeof(buffer), "%Y-%m-%dT%H:%M:%SZ", &utc);
-  return buffer;
-}
 
 int BitDepth(const cv::Mat& image) { return image.depth() == CV_16U ? 16 : 8; }
 
@@ -64,7 +55,7 @@ int ImportOpenCvGrayCode(const OpenCvGrayCodeImportOptions& options, const std::
   manifest.projector.id = "unknown (imported)";
   manifest.projector.width = options.projector_width;
   manifest.projector.height = options.projector_height;
-  manifest.created = NowIso();
+  manifest.created = UtcNowIso8601();
   manifest.software = std::string("stria ") + STRIA_VERSION;
   manifest.notes = "imported from " + fs::absolute(options.images).lexically_normal().string() +
                    " as OpenCV GrayCodePattern order (stria import --from opencv-graycode)";
