@@ -4,3 +4,5 @@ stria_add_test(MODULE e2e NAME cli_test SRCS cli_test.cc LINK_LIBS stria_util op
 add_dependencies(test_e2e_cli_test stria)
 stria_add_test(MODULE e2e NAME kamino_test SRCS kamino_test.cc
   LINK_LIBS stria_pipeline opencv_structured_light opencv_imgcodecs opencv_calib3d opencv_imgproc)
+# Without ../shared/datasets the test skips itself (GTEST_SKIP, with the reason); let CTest show it as skipped.
+set_tests_properties(e2e/kamino_test PROPERTIES SKIP_REGULAR_EXPRESSION "\\[  SKIPPED \\]")
