@@ -74,16 +74,6 @@ bool Identical(const cv::Mat& a, const cv::Mat& b) {
   return a.type() == b.type() && a.size() == b.size() && cv::norm(a, b, cv::NORM_INF) == 0.0;
 }
 
-template <typename F>
-std::string InputErrorText(F&& f) {
-  try {
-    f();
-  } catch (const InputError& e) {
-    return e.what();
-  }
-  return "(no InputError thrown)";
-}
-
 // 1-based line of the first line of `text` that contains `needle`, 0 when none does.
 int LineOf(const std::string& text, const std::string& needle) {
   const size_t at = text.find(needle);

@@ -4,6 +4,8 @@
 #include <random>
 #include <string>
 
+#include "util/error.h"
+
 namespace stria {
 
 // The seed every test starts from (test_main.cc reseeds before each test).
@@ -19,6 +21,18 @@ std::string SharedDatasetsDir();
 // A fresh empty folder under the system temporary folder, named after the running test. It is emptied when
 // the test starts and kept afterwards, for inspection after a failure.
 std::string MakeTestFolder();
+
+// Runs `f` and returns the message of the InputError it throws, or "(no InputError thrown)": for tests that
+// check what an operator would read.
+template <typename F>
+std::string InputErrorText(F&& f) {
+  try {
+    f();
+  } catch (const InputError& e) {
+    return e.what();
+  }
+  return "(no InputError thrown)";
+}
 
 // The source tree's root (from STRIA_SOURCE_DIR, set by CTest).
 std::string SourceDir();

@@ -18,16 +18,6 @@ namespace {
 
 using testing::HasSubstr;
 
-template <typename F>
-std::string InputErrorText(F&& f) {
-  try {
-    f();
-  } catch (const InputError& e) {
-    return e.what();
-  }
-  return "(no InputError thrown)";
-}
-
 TEST(ErrorTest, CheckThrowsInternalErrorWithLocationAndDetail) {
   try {
     const int width = 3;
