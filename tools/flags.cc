@@ -1,37 +1,27 @@
 #include "flags.h"
 
 #include <cstdio>
+#include <optional>
 #include <sstream>
 
 #include "util/error.h"
+#include "util/parse.h"
 
 namespace stria {
 namespace {
 
 std::string Where(const std::string& command, const std::string& name) { return "stria " + command + " --" + name; }
 
-double ParseDouble(const std::string& where, const std::string& text) {
-  size_t used = 0;
-  double value = 0;
-  try {
-    value = std::stod(text, &used);
-  } catch (const std::exception&) {
-    used = 0;
-  }
-  if (used == 0 || used != text.size()) ThrowInputError(where, "'" + text + "' is not a number");
-  return value;
+double DoubleOrThrow(const std::string& where, const std::string& text) {
+  const std::optional<double> value = ParseDouble(text);
+  if (!value) ThrowInputError(where, "'" + text + "' is not a number");
+  return *value;
 }
 
-int ParseInt(const std::string& where, const std::string& text) {
-  size_t used = 0;
-  int value = 0;
-  try {
-    value = std::stoi(text, &used);
-  } catch (const std::exception&) {
-    used = 0;
-  }
-  if (used == 0 || used != text.size()) ThrowInputError(where, "'" + text + "' is not an integer");
-  return value;
+int IntOrThrow(const std::string& where, const std::string& text) {
+  const std::optional<int> value = ParseInt(text);
+  if (!value) ThrowInputError(where, "'" + text + "' is not an integer");
+  return *value;
 }
 
 std::string ToText(double value) {
@@ -61,13 +51,13 @@ void FlagParser::AddString(const std::string& name, std::string* value, const st
 void FlagParser::AddInt(const std::string& name, int* value, const std::string& help) {
   const std::string where = Where(command_, name);
   Add({name, help, std::to_string(*value), false, false, false,
-       [value, where](const std::string& text) { *value = ParseInt(where, text); }});
+       [value, where](const std::string& text) { *value = IntOrThrow(where, text); }});
 }
 
 void FlagParser::AddDouble(const std::string& name, double* value, const std::string& help) {
   const std::string where = Where(command_, name);
   Add({name, help, ToText(*value), false, false, false,
-       [value, where](const std::string& text) { *value = ParseDouble(where, text); }});
+       [value, where](const std::string& text) { *value = DoubleOrThrow(where, text); }});
 }
 
 void FlagParser::AddBool(const std::string& name, bool* value, const std::string& help) {
@@ -90,8 +80,8 @@ void FlagParser::AddSize(const std::string& name, int* width, int* height, const
   Add({name, help, default_text, false, false, false, [width, height, where](const std::string& text) {
          const size_t x = text.find('x');
          if (x == std::string::npos) ThrowInputError(where, "'" + text + "' is not a size like 1024x768");
-         *width = ParseInt(where, text.substr(0, x));
-         *height = ParseInt(where, text.substr(x + 1));
+         *width = IntOrThrow(where, text.substr(0, x));
+         *height = IntOrThrow(where, text.substr(x + 1));
          if (*width <= 0 || *height <= 0) ThrowInputError(where, "'" + text + "' must be positive");
        }});
 }

@@ -1,9 +1,12 @@
 #include "pattern/gray_code.h"
 
+#include <optional>
+
 #include <opencv2/core.hpp>
 
 #include "util/error.h"
 #include "util/options.h"
+#include "util/parse.h"
 
 namespace stria {
 namespace {
@@ -30,17 +33,11 @@ const std::string& Param(const PatternSequenceSpec& spec, const std::string& key
 
 int IntParam(const PatternSequenceSpec& spec, const std::string& key) {
   const std::string& text = Param(spec, key);
-  size_t used = 0;
-  int value = 0;
-  try {
-    value = std::stoi(text, &used);
-  } catch (const std::exception&) {
-    used = 0;
-  }
-  if (used == 0 || used != text.size()) {
+  const std::optional<int> value = ParseInt(text);
+  if (!value) {
     ThrowInputError("gray pattern sequence", "parameter '" + key + "' = '" + text + "' is not an integer");
   }
-  return value;
+  return *value;
 }
 
 bool BoolParam(const PatternSequenceSpec& spec, const std::string& key) {

@@ -1,5 +1,5 @@
 stria_add_library(util
-  SRCS error.cc file_util.cc image_io.cc json_writer.cc logging.cc time_util.cc
+  SRCS error.cc file_util.cc image_io.cc json_writer.cc logging.cc parse.cc time_util.cc
   PUBLIC_LINK_LIBS opencv_core
   PRIVATE_LINK_LIBS opencv_imgcodecs)
 

@@ -11,6 +11,7 @@
 #include "util/image_io.h"
 #include "util/json_writer.h"
 #include "util/options.h"
+#include "util/parse.h"
 #include "util/test_util.h"
 
 namespace stria {
@@ -54,6 +55,19 @@ TEST(OptionsTest, CheckNamesTheViolatedConstraint) {
   EXPECT_EQ(options.Check(), "min_contrast = -1; must be >= 0");
   EXPECT_THAT(InputErrorText([&] { ThrowIfInvalid(options, "SampleOptions"); }),
               HasSubstr("SampleOptions: min_contrast = -1; must be >= 0"));
+}
+
+TEST(ParseTest, TheWholeTextMustBeTheNumber) {
+  EXPECT_EQ(ParseInt("1024"), 1024);
+  EXPECT_EQ(ParseInt("-3"), -3);
+  EXPECT_FALSE(ParseInt(""));
+  EXPECT_FALSE(ParseInt("12px"));
+  EXPECT_FALSE(ParseInt("wide"));
+  EXPECT_FALSE(ParseInt("99999999999"));
+  EXPECT_EQ(ParseDouble("0.25"), 0.25);
+  EXPECT_EQ(ParseDouble("1e3"), 1000.0);
+  EXPECT_FALSE(ParseDouble("0.25mm"));
+  EXPECT_FALSE(ParseDouble(""));
 }
 
 TEST(FileUtilTest, AtomicWriteReplacesAndLeavesNoTemporary) {
