@@ -4,7 +4,7 @@
 // does, the outputs it writes (points, depth, gap and confidence floats). Counters: items_per_second (points/s),
 // roofline_ratio = triangulation throughput / streaming-pass throughput, reference_ms (the streaming pass's best
 // time over the iterations). The camera ray table is built once outside the timing, as a scanning caller would
-// (BM_CameraRayTable times it).
+// (BM_CameraRayTable times it; Triangulate without a table keeps the last lens's table, CachedCameraRayTable).
 //
 //   triangulate_bench --benchmark_min_time=2
 // The argument is the thread count (0 = all cores), the same for Triangulate and the streaming pass.

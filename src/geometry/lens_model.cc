@@ -68,8 +68,13 @@ Eigen::Vector2d LensModel::Distort(const Eigen::Vector2d& normalised, Eigen::Mat
 }
 
 bool LensModel::Undistort(const Eigen::Vector2d& distorted, Eigen::Vector2d* normalised) const {
+  return Undistort(distorted, distorted, normalised);
+}
+
+bool LensModel::Undistort(const Eigen::Vector2d& distorted, const Eigen::Vector2d& start,
+                          Eigen::Vector2d* normalised) const {
   STRIA_CHECK(normalised != nullptr);
-  Eigen::Vector2d estimate = distorted;
+  Eigen::Vector2d estimate = start;
   Eigen::Matrix2d jacobian;
   Eigen::Vector2d residual = Distort(estimate, &jacobian) - distorted;
   for (int iteration = 0; iteration < kMaxUndistortIterations; ++iteration) {

@@ -39,6 +39,9 @@ struct LensModel {
   // converge within 50 iterations (then `normalised` holds the last iterate), or when it converged to a point that
   // no physical ray gives: beyond the fold of the distortion polynomial (see IsPhysicalPreimage).
   bool Undistort(const Eigen::Vector2d& distorted, Eigen::Vector2d* normalised) const;
+  // The same iteration started at `start` (an estimate of the undistorted point, e.g. a neighbour's solution or a
+  // table lookup): the same tolerance and result, in fewer iterations when the start is close.
+  bool Undistort(const Eigen::Vector2d& distorted, const Eigen::Vector2d& start, Eigen::Vector2d* normalised) const;
 
   // True when the undistorted point lies where the lens maps rays one to one: the radial factor
   // 1 + k1 r² + k2 r⁴ + k3 r⁶ is positive (the ray is not flipped through the centre) and the Jacobian of Distort

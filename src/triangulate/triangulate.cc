@@ -5,6 +5,7 @@
 #include <algorithm>
 #include <cmath>
 #include <limits>
+#include <mutex>
 #include <string>
 
 #include <opencv2/core.hpp>
@@ -28,6 +29,10 @@ constexpr int kMaxDepthIterations = 10;
 // from that residual is still applied, so the result is far closer).
 constexpr double kPlaneTolerancePx = 1e-6;
 constexpr int kMaxPlaneIterations = 20;
+// The projector's undistortion start table: a node every kStartTableStep projector pixels, and one step beyond
+// the image on every side (codes a little outside the image still interpolate).
+constexpr int kStartTableStep = 8;
+constexpr int kStartTableMargin = 1;
 
 const char* MethodName(Method method) {
   switch (method) {
@@ -115,7 +120,7 @@ DepthResult Triangulate(const RigCalibration& calibration, const CodeMap& codes,
   ThrowIfInvalid(options, "TriangulateOptions");
   CheckCodeMap(codes, cv::Size(calibration.camera.width, calibration.camera.height));
   ResolveMethod(options.method, codes);
-  return Triangulate(calibration, CameraRayTable(calibration.camera), codes, options);
+  return Triangulate(calibration, CachedCameraRayTable(calibration.camera), codes, options);
 }
 
 cv::Mat CameraRayTable(const LensModel& camera) {
@@ -125,15 +130,40 @@ cv::Mat CameraRayTable(const LensModel& camera) {
 #pragma omp parallel for schedule(static)
   for (int row = 0; row < camera.height; ++row) {
     cv::Vec2f* out = rays.ptr<cv::Vec2f>(row);
+    bool have_start = false;  // each pixel's iteration starts from its left neighbour's solution
+    Eigen::Vector2d start;
     for (int col = 0; col < camera.width; ++col) {
-      Eigen::Vector3d direction;
-      if (camera.Unproject(Eigen::Vector2d(col, row), &direction)) {
-        out[col] = cv::Vec2f(static_cast<float>(direction.x()), static_cast<float>(direction.y()));
+      const Eigen::Vector2d distorted((col - camera.cx) / camera.fx, (row - camera.cy) / camera.fy);
+      Eigen::Vector2d normalised;
+      if (camera.Undistort(distorted, have_start ? start : distorted, &normalised)) {
+        out[col] = cv::Vec2f(static_cast<float>(normalised.x()), static_cast<float>(normalised.y()));
+        start = normalised;
+        have_start = true;
       } else {
         out[col] = cv::Vec2f(kNaN, kNaN);
+        have_start = false;
       }
     }
   }
+  return rays;
+}
+
+cv::Mat CachedCameraRayTable(const LensModel& camera) {
+  static std::mutex mutex;
+  static LensModel cached_camera;
+  static cv::Mat cached_rays;
+  const auto same = [](const LensModel& a, const LensModel& b) {
+    return a.width == b.width && a.height == b.height && a.fx == b.fx && a.fy == b.fy && a.cx == b.cx &&
+           a.cy == b.cy && a.dist == b.dist;
+  };
+  {
+    const std::lock_guard<std::mutex> lock(mutex);
+    if (!cached_rays.empty() && same(camera, cached_camera)) return cached_rays;
+  }
+  cv::Mat rays = CameraRayTable(camera);  // outside the lock: other lenses are not held up
+  const std::lock_guard<std::mutex> lock(mutex);
+  cached_camera = camera;
+  cached_rays = rays;
   return rays;
 }
 
@@ -206,13 +236,50 @@ PointTriangulator::PointTriangulator(const RigCalibration& calibration, const Tr
   camera_from_projector_rotation_ = camera_from_projector.rotation;
   projector_centre_ = camera_from_projector.translation;
   min_sin_angle_ = std::sin(options.min_ray_angle_deg * kPi / 180.0);
+  start_columns_ = projector_.width / kStartTableStep + 1 + 2 * kStartTableMargin;
+  start_rows_ = projector_.height / kStartTableStep + 1 + 2 * kStartTableMargin;
+  start_table_.resize(static_cast<size_t>(start_columns_) * static_cast<size_t>(start_rows_));
+  for (int row = 0; row < start_rows_; ++row) {
+    for (int col = 0; col < start_columns_; ++col) {
+      const Eigen::Vector2d pixel((col - kStartTableMargin) * kStartTableStep,
+                                  (row - kStartTableMargin) * kStartTableStep);
+      Eigen::Vector3d direction;
+      const bool converged = projector_.Unproject(pixel, &direction);
+      start_table_[static_cast<size_t>(row) * static_cast<size_t>(start_columns_) + static_cast<size_t>(col)] =
+          converged ? Eigen::Vector2d(direction.x(), direction.y()) : Eigen::Vector2d::Constant(kNaN);
+    }
+  }
+}
+
+bool PointTriangulator::UnprojectProjector(const Eigen::Vector2d& projector_uv, Eigen::Vector3d* direction) const {
+  const Eigen::Vector2d distorted((projector_uv.x() - projector_.cx) / projector_.fx,
+                                  (projector_uv.y() - projector_.cy) / projector_.fy);
+  const double gx = projector_uv.x() / kStartTableStep + kStartTableMargin;
+  const double gy = projector_uv.y() / kStartTableStep + kStartTableMargin;
+  Eigen::Vector2d start = distorted;
+  if (gx >= 0 && gy >= 0 && gx < start_columns_ - 1 && gy < start_rows_ - 1) {
+    const int col = static_cast<int>(gx);
+    const int row = static_cast<int>(gy);
+    const double fx = gx - col;
+    const double fy = gy - row;
+    const Eigen::Vector2d* top = &start_table_[static_cast<size_t>(row) * static_cast<size_t>(start_columns_) +
+                                               static_cast<size_t>(col)];
+    const Eigen::Vector2d* bottom = top + start_columns_;
+    const Eigen::Vector2d interpolated =
+        (1 - fy) * ((1 - fx) * top[0] + fx * top[1]) + fy * ((1 - fx) * bottom[0] + fx * bottom[1]);
+    if (interpolated.allFinite()) start = interpolated;
+  }
+  Eigen::Vector2d normalised;
+  const bool converged = projector_.Undistort(distorted, start, &normalised);
+  *direction = Eigen::Vector3d(normalised.x(), normalised.y(), 1);
+  return converged;
 }
 
 TriangulatedPoint PointTriangulator::RayRay(const Eigen::Vector3d& camera_ray,
                                             const Eigen::Vector2d& projector_uv) const {
   TriangulatedPoint result;
   Eigen::Vector3d projector_direction;
-  if (!projector_.Unproject(projector_uv, &projector_direction)) {
+  if (!UnprojectProjector(projector_uv, &projector_direction)) {
     result.status = PointStatus::kNoProjectorRay;
     return result;
   }

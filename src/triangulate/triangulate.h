@@ -16,6 +16,7 @@
 #include <cstdint>
 #include <limits>
 #include <string>
+#include <vector>
 
 #include <Eigen/Core>
 #include <opencv2/core/mat.hpp>
@@ -61,10 +62,12 @@ DepthResult Triangulate(const RigCalibration& calibration, const CodeMap& codes,
                         const TriangulateOptions& options = {});
 
 // Precomputed undistorted camera ray directions (x, y) with z = 1, CV_32FC2 of the camera's size: the part of the
-// work that depends on the calibration only; Triangulate builds it once per call, callers scanning many times may
-// reuse it.
-// Entries are NaN where the undistortion did not converge.
+// work that depends on the calibration only. Entries are NaN where the undistortion did not converge.
 cv::Mat CameraRayTable(const LensModel& camera);
+// CameraRayTable of the most recent camera lens asked for, kept for the process (thread-safe; another lens
+// replaces it). The returned matrix shares the cached data: treat it as read-only. Triangulate(calibration, codes,
+// options) uses it, so the views of a scan with one calibration build the table once.
+cv::Mat CachedCameraRayTable(const LensModel& camera);
 
 // As above with `camera_rays` = CameraRayTable(calibration.camera), built by the caller (only its size and type
 // are checked).
@@ -118,7 +121,15 @@ class PointTriangulator {
   TriangulatedPoint Plane(const Eigen::Vector3d& camera_ray, int axis, double coordinate) const;
   TriangulatedPoint Finish(TriangulatedPoint result) const;  // the depth-range filter
 
+  // The projector ray through (u, v): LensModel::Unproject started from start_table_ (undistorted normalised
+  // coordinates on a grid of kStartTableStep projector pixels, bilinearly interpolated), so the iteration needs
+  // one or two steps instead of five or more; the same tolerance and result.
+  bool UnprojectProjector(const Eigen::Vector2d& projector_uv, Eigen::Vector3d* direction) const;
+
   LensModel projector_;
+  std::vector<Eigen::Vector2d> start_table_;  // row-major, start_columns_ per row; NaN where not converged
+  int start_columns_ = 0;
+  int start_rows_ = 0;
   Eigen::Matrix3d projector_from_camera_rotation_;
   Eigen::Vector3d projector_from_camera_translation_;
   Eigen::Matrix3d camera_from_projector_rotation_;
