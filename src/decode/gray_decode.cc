@@ -620,18 +620,131 @@ bool StripesCrossRows(const cv::Mat& packed, const cv::Mat& label) {
   return horizontal >= vertical;
 }
 
-// Turns one scanline of packed codes into coordinates (gray_decode.h). All passes but two carries are branch-free
-// loops over per-pixel arrays (they vectorise): codes; edge crossings between neighbours; the edge that opens
-// each pixel's run (forward carry) and the one that closes it (backward carry); the line through them, or for a
-// run with an edge on one side only the line through that edge and the next of its chain; a symmetric
-// triangular smoothing over linked pixels. Buffers are reused from line to line.
+// Eight lanes of GCC's generic vectors (each clone lowers them to its own registers); comparisons give lanes of
+// 0 or -1, and ?: selects lane by lane.
+constexpr int kLanes = 8;
+using LaneFloats = float __attribute__((vector_size(4 * kLanes)));
+using LaneInts = int32_t __attribute__((vector_size(4 * kLanes)));
+
+// Loads lanes from unaligned memory (by pointer: returning vectors by value changes the baseline clone's ABI).
+template <typename V, typename T>
+STRIA_DECODE_INLINE void LoadLanes(const T* at, V* lanes) {
+  std::memcpy(lanes, at, sizeof(V));
+}
+
+constexpr int kNoRunEnd = std::numeric_limits<int>::max();
+
+// values[i] = max(values[0..i]) for values ≥ 0: log-step shifts within eight lanes, then the maximum carried
+// from the lanes before.
+STRIA_DECODE_INLINE void RunningMax(int* __restrict values, int n) {
+  const LaneInts none = {};
+  LaneInts carried = {};
+  int i = 0;
+  for (; i + kLanes <= n; i += kLanes) {
+    LaneInts v;
+    LoadLanes(values + i, &v);
+    LaneInts shifted = __builtin_shuffle(none, v, LaneInts{7, 8, 9, 10, 11, 12, 13, 14});
+    v = v > shifted ? v : shifted;
+    shifted = __builtin_shuffle(none, v, LaneInts{6, 7, 8, 9, 10, 11, 12, 13});
+    v = v > shifted ? v : shifted;
+    shifted = __builtin_shuffle(none, v, LaneInts{4, 5, 6, 7, 8, 9, 10, 11});
+    v = v > shifted ? v : shifted;
+    v = v > carried ? v : carried;
+    carried = __builtin_shuffle(v, LaneInts{7, 7, 7, 7, 7, 7, 7, 7});
+    std::memcpy(values + i, &v, sizeof(v));
+  }
+  int last = carried[0];
+  for (; i < n; ++i) {
+    last = Max(last, values[i]);
+    values[i] = last;
+  }
+}
+
+// values[i] = min(values[i..n-1]), the mirror image of RunningMax (with kNoRunEnd as the empty minimum).
+STRIA_DECODE_INLINE void RunningMinFromRight(int* __restrict values, int n) {
+  const LaneInts none = LaneInts{} + kNoRunEnd;
+  LaneInts carried = none;
+  int i = n;
+  for (; i - kLanes >= 0; i -= kLanes) {
+    LaneInts v;
+    LoadLanes(values + i - kLanes, &v);
+    LaneInts shifted = __builtin_shuffle(v, none, LaneInts{1, 2, 3, 4, 5, 6, 7, 8});
+    v = v < shifted ? v : shifted;
+    shifted = __builtin_shuffle(v, none, LaneInts{2, 3, 4, 5, 6, 7, 8, 9});
+    v = v < shifted ? v : shifted;
+    shifted = __builtin_shuffle(v, none, LaneInts{4, 5, 6, 7, 8, 9, 10, 11});
+    v = v < shifted ? v : shifted;
+    v = v < carried ? v : carried;
+    carried = __builtin_shuffle(v, LaneInts{0, 0, 0, 0, 0, 0, 0, 0});
+    std::memcpy(values + i - kLanes, &v, sizeof(v));
+  }
+  int next = carried[0];
+  for (--i; i >= 0; --i) {
+    next = Min(next, values[i]);
+    values[i] = next;
+  }
+}
+
+// The pixel pair of the edge that a run start key (LineSolver::CarryEdges) names, -1 for none; likewise for a run
+// end key.
+STRIA_DECODE_INLINE int RunStart(int key) { return (key & 1) != 0 ? (key >> 2) - 1 : -1; }
+STRIA_DECODE_INLINE int RunEnd(int key) { return (key & 1) != 0 ? -1 : key >> 2; }
+
+// Per pixel: the positions of the edges that open and close its run (from the run keys), position 0's where
+// there is none. Unconditional loads and restrict parameters (GCC ignores restrict on the locals of a member
+// function), so that GCC vectorises the loop.
+STRIA_DECODE_INLINE void GatherEdgePositions(const int* __restrict left, const int* __restrict right,
+                                             const float* __restrict edge_x, int n, float* __restrict left_x,
+                                             float* __restrict right_x) {
+  for (int i = 0; i < n; ++i) {
+    const int start = left[i];
+    const int end = right[i];
+    left_x[i] = edge_x[Max((start >> 2) - 1, 0) & -(start & 1)];
+    right_x[i] = edge_x[(end >> 2) & ((end & 1) - 1)];
+  }
+}
+
+// LineSolver::Smooth for one width: h is the number of window steps m = 1, 2, ... whose pairs i − m and
+// i + m − 1 are linked, all smaller ones being linked too; the weighted sum is formed in the order
+// (h + 1)·value[i] + Σ_m (h + 1 − m)⁺·(value[i − m] + value[i + m]). link and value are padded by kSmoothing.
+template <int kSmoothing>
+STRIA_DECODE_INLINE void SmoothLine(const int* __restrict link, const float* __restrict value, int n,
+                                    float* __restrict out) {
+  for (int i = 0; i < n; ++i) {
+    int h = 0;
+    int linked = 1;
+    for (int m = 1; m <= kSmoothing; ++m) {
+      linked &= (link[i - m] != 0) & (link[i + m - 1] != 0);
+      h += linked;
+    }
+    float sum = static_cast<float>(h + 1) * value[i];
+    for (int m = 1; m <= kSmoothing; ++m) {
+      sum += static_cast<float>(Max(h + 1 - m, 0)) * (value[i - m] + value[i + m]);
+    }
+    const float smoothed = sum / static_cast<float>((h + 1) * (h + 1));
+    const float original = out[i];
+    out[i] = h > 0 ? smoothed : original;
+  }
+}
+
+// Turns one scanline of packed codes into coordinates (gray_decode.h). Every pass is a branch-free loop over
+// per-pixel arrays, vectorised by GCC or written in GCC vector types: codes; edge crossings between neighbours;
+// the edge that opens each pixel's run (a running maximum of run-start keys) and the one that closes it (a
+// running minimum from the right); the line through them; for the compacted list of runs with an edge on one
+// side only, the line through that edge and the next of its chain; a symmetric triangular smoothing over linked
+// pixels. Buffers are reused from line to line. The results are those of the plain per-pixel formulas: the same
+// float operations in the same order.
 class LineSolver {
  public:
   LineSolver(const AxisFrames& axis, int smoothing, int max_length)
       : axis_(axis), smoothing_(smoothing), max_length_(max_length) {
     const size_t size = static_cast<size_t>(max_length) + 2 * kMaxSmoothing + 1;
-    for (std::vector<float>* v : {&edge_x_, &edge_c_, &value_, &sum_}) v->assign(size, 0.0f);
-    for (std::vector<int>* v : {&codes_, &same_, &is_edge_, &left_, &right_, &link_, &half_width_}) v->assign(size, 0);
+    for (std::vector<float>* v : {&edge_x_, &edge_c_, &value_, &left_x_, &right_x_}) v->assign(size, 0.0f);
+    for (std::vector<int>* v : {&codes_, &same_, &step_, &left_, &right_, &link_, &refined_, &one_sided_}) {
+      v->assign(size, 0);
+    }
+    position_.resize(size);
+    for (size_t i = 0; i < size; ++i) position_[i] = static_cast<float>(i);
   }
 
   // words and labels of the line's n pixels (contiguous); writes n coordinates (NaN where invalid) to out.
@@ -645,13 +758,14 @@ class LineSolver {
 
  private:
   // codes (block, -1 where invalid), same (pixel i continues the run of i − 1) and, between pixels i and i + 1,
-  // the edge's position along the line and its projector coordinate (NaN position where the pair is no edge).
+  // the edge's position along the line, its projector coordinate (NaN position where the pair is no edge) and
+  // its code step (+1, -1; 0 where the pair is no edge).
   STRIA_DECODE_INLINE void FindEdges(const uint32_t* __restrict words, const uint8_t* __restrict labels, int n) {
     int* __restrict codes = codes_.data();
     int* __restrict same = same_.data();
     float* __restrict edge_x = edge_x_.data();
     float* __restrict edge_c = edge_c_.data();
-    int* __restrict is_edge = is_edge_.data();
+    int* __restrict step = step_.data();
     const float nan = std::numeric_limits<float>::quiet_NaN();
     const int lowest = axis_.lowest_bit;
     for (int i = 0; i < n; ++i) codes[i] = labels[i] == kLabelValid ? PackedBlock(words[i]) : -1;
@@ -671,37 +785,33 @@ class LineSolver {
       const float t = denominator == 0 ? 0.5f : crossing;
       edge_x[i] = edge ? static_cast<float>(i) + t : nan;
       edge_c[i] = static_cast<float>(Max(Max(c0, c1), 0) << lowest) - 0.5f;
-      is_edge[i] = edge;
+      step[i] = edge ? c1 - c0 : 0;
     }
     edge_x[n - 1] = nan;
     edge_c[n - 1] = 0;
-    is_edge[n - 1] = 0;
+    step[n - 1] = 0;
   }
 
-  // left_[i]: the pixel pair of the edge that opens pixel i's run; right_[i]: of the edge that closes it; -1
-  // when the run ends at an invalid pixel, a code jump or the line's end. Integer selects: no branches.
+  // left_[i], right_[i]: keys of the edges that open and close pixel i's run (RunStart, RunEnd below). A run
+  // start j is keyed 4j + 2·(the edge steps the code down) + 1 when an edge opens it, 4j when not, other pixels
+  // 0: the running maximum of the keys is then the key of the last start at or before i. Likewise a run end j
+  // is keyed 4j + 2·(the edge steps the code up) when an edge closes it, 4j + 1 when not, other pixels INT_MAX,
+  // and the running minimum from the right is the key of the run's end. The scans run on eight lanes at a time.
   STRIA_DECODE_INLINE void CarryEdges(int n) {
     const int* __restrict same = same_.data();
-    const int* __restrict is_edge = is_edge_.data();
+    const int* __restrict step = step_.data();
     int* __restrict left = left_.data();
     int* __restrict right = right_.data();
-    // carried = pair index + 1 (0 = none), updated by masks so that GCC emits no branch: edges are random.
-    int carried = 0;
-    left[0] = -1;
+    left[0] = 0;  // pixel 0: a start without an edge
     for (int i = 1; i < n; ++i) {
-      const int edge = is_edge[i - 1];
-      const int keep = same[i] & (edge ^ 1);
-      carried = (i & -edge) | (carried & -keep);
-      left[i] = carried - 1;
+      const int edge = step[i - 1] != 0;
+      left[i] = (4 * i + 2 * (step[i - 1] < 0) + edge) & -(same[i] ^ 1);
     }
-    carried = 0;
-    right[n - 1] = -1;
-    for (int i = n - 2; i >= 0; --i) {
-      const int edge = is_edge[i];
-      const int keep = same[i + 1] & (edge ^ 1);
-      carried = ((i + 1) & -edge) | (carried & -keep);
-      right[i] = carried - 1;
+    for (int i = 0; i < n; ++i) {  // same[n] = 0
+      right[i] = same[i + 1] != 0 ? kNoRunEnd : 4 * i + 2 * (step[i] > 0) + (step[i] == 0);
     }
+    RunningMax(left, n);
+    RunningMinFromRight(right, n);
   }
 
   // The line through a pixel's two edges, clamped to its block; the block's centre where that line is missing
@@ -713,43 +823,90 @@ class LineSolver {
     const int* __restrict right = right_.data();
     const float* __restrict edge_x = edge_x_.data();
     const float* __restrict edge_c = edge_c_.data();
+    const int* __restrict steps = step_.data();
+    float* __restrict left_x = left_x_.data();
+    float* __restrict right_x = right_x_.data();
+    int* __restrict one_sided = one_sided_.data();
+    const float* __restrict position = position_.data();
     const float nan = std::numeric_limits<float>::quiet_NaN();
-    for (int i = 0; i < n; ++i) {
-      const int l = left[i];
-      const int r = right[i];
-      const int l0 = Max(l, 0);  // loads stay unconditional (gathers)
-      const int r0 = Max(r, 0);
-      const float lx = edge_x[l0];
-      const float rx = edge_x[r0];
-      const float lc = edge_c[l0];
-      const float rc = edge_c[r0];
+    const int lowest_bit = axis_.lowest_bit;
+    GatherEdgePositions(left, right, edge_x, n, left_x, right_x);
+    // Runs with both edges (most pixels), eight pixels at a time in GCC vector types (GCC does not vectorise
+    // this loop itself), then the remaining pixels with the same operations in the same order. The edges'
+    // coordinates follow from the pixel's code and the edges' directions (edge_c, as FindEdges sets it).
+    const int vector_end = n - n % kLanes;
+    constexpr int32_t kNoSign = 0x7fffffff;  // |x| clears the sign bit, as std::abs does
+    for (int i = 0; i < vector_end; i += kLanes) {
+      LaneInts start, end, code;
+      LaneFloats lx, rx, x;
+      LoadLanes(left + i, &start);
+      LoadLanes(right + i, &end);
+      LoadLanes(codes + i, &code);
+      LoadLanes(left_x + i, &lx);
+      LoadLanes(right_x + i, &rx);
+      LoadLanes(position + i, &x);
+      const LaneInts has_left = (start & 1) != 0;
+      const LaneInts has_right = (end & 1) == 0;
+      const LaneInts block = code > 0 ? code : LaneInts{};  // invalid pixels (-1): any value, no UB shift
+      const LaneFloats lc = __builtin_convertvector((block + ((start >> 1) & 1)) << lowest_bit, LaneFloats) - 0.5f;
+      const LaneFloats rc = __builtin_convertvector((block + ((end >> 1) & 1)) << lowest_bit, LaneFloats) - 0.5f;
+      const LaneFloats span = rx - lx;
+      const LaneInts both =
+          has_left & has_right & (reinterpret_cast<LaneFloats>(reinterpret_cast<LaneInts>(span) & kNoSign) > 1e-3f);
+      const LaneFloats value = lc + (x - lx) * (rc - lc) / (both ? span : LaneFloats{} + 1.0f);
+      const LaneFloats result = both ? value : LaneFloats{} + nan;
+      const LaneInts needs_chain = (has_left | has_right) & ~both;
+      std::memcpy(out + i, &result, sizeof(result));
+      std::memcpy(one_sided + i, &needs_chain, sizeof(needs_chain));
+    }
+    for (int i = vector_end; i < n; ++i) {
+      const bool has_left = (left[i] & 1) != 0;
+      const bool has_right = (right[i] & 1) == 0;
+      const float lx = left_x[i];
+      const float rx = right_x[i];
+      const int block = Max(codes[i], 0);
+      const float lc = static_cast<float>((block + ((left[i] >> 1) & 1)) << lowest_bit) - 0.5f;
+      const float rc = static_cast<float>((block + ((right[i] >> 1) & 1)) << lowest_bit) - 0.5f;
       const float span = rx - lx;
-      const bool both = (l >= 0) & (r >= 0) & (std::abs(span) > 1e-3f);
-      // A run with an edge on one side only: the line through that edge ("near") and the next one of its
-      // chain ("far": on the far side of the neighbouring run, stepping the code the same way).
+      const bool both = has_left & has_right & (std::abs(span) > 1e-3f);
+      const float value = lc + (position[i] - lx) * (rc - lc) / (both ? span : 1.0f);
+      out[i] = both ? value : nan;
+      one_sided[i] = (has_left | has_right) & !both;
+    }
+    // A run with an edge on one side only (or two edges at one place): the line through that edge ("near") and
+    // the next one of its chain ("far": on the far side of the neighbouring run, stepping the code the same
+    // way). About a fifth of the pixels on the benchmark's input: their indices are compacted, then placed with
+    // selects (which pixels need it varies irregularly along the line; branches would mispredict).
+    int* __restrict list = one_sided;  // compacted in place: list[k] ≤ i
+    int count = 0;
+    for (int i = 0; i < n; ++i) {
+      const int flagged = one_sided[i];
+      list[count] = i;
+      count += flagged != 0;
+    }
+    for (int k = 0; k < count; ++k) {
+      const int i = list[k];
+      const int l = RunStart(left[i]);
+      const int r = RunEnd(right[i]);
       const int near = l >= 0 ? l : r;
       const int near0 = Max(near, 0);
-      const int far = l >= 0 ? left[near0] : right[near0 + 1];
+      const int far_left = RunStart(left[near0]);
+      const int far_right = RunEnd(right[near0 + 1]);
+      const int far = l >= 0 ? far_left : far_right;
       const int far0 = Max(far, 0);
       const float near_x = edge_x[near0];
-      const float far_x = edge_x[far0];
       const float near_c = edge_c[near0];
+      const float far_x = edge_x[far0];
       const float far_c = edge_c[far0];
       const float outer_span = near_x - far_x;
-      const bool chained = (near >= 0) & (far >= 0) & (std::abs(outer_span) > 1e-3f) &
-                           (codes[far0 + 1] - codes[far0] == codes[near0 + 1] - codes[near0]);
-      // One division: the line through (lx, lc), (rx, rc), else through (far, near).
-      const float x0 = both ? lx : near_x;
-      const float c0 = both ? lc : near_c;
-      const float rise = both ? rc - lc : near_c - far_c;
-      const float run = both ? span : (chained ? outer_span : 1.0f);
-      const float value = c0 + (static_cast<float>(i) - x0) * rise / run;
-      out[i] = both | chained ? value : nan;
+      const bool chained = (near >= 0) & (far >= 0) & (std::abs(outer_span) > 1e-3f) & (steps[far0] == steps[near0]);
+      const float value = near_c + (position[i] - near_x) * (near_c - far_c) / (chained ? outer_span : 1.0f);
+      out[i] = chained ? value : nan;
     }
     const int lowest = axis_.lowest_bit;
     const int block_size = 1 << lowest;
     const int last_pixel = axis_.size - 1;
-    int* __restrict refined = half_width_.data();  // reused as scratch until Smooth
+    int* __restrict refined = refined_.data();
     for (int i = 0; i < n; ++i) {
       const int c = codes[i];
       const int block_start = Max(c, 0) << lowest;  // c = -1 (invalid): any value, replaced by NaN
@@ -769,35 +926,31 @@ class LineSolver {
   }
 
   // out[i] = Σ_{|m| ≤ h} (h + 1 − |m|) out[i + m] / (h + 1)², with h ≤ smoothing_ the largest half-width whose
-  // window is linked throughout: exact where the coordinates are linear along the line.
+  // window is linked throughout: exact where the coordinates are linear along the line. One pass per smoothing
+  // width known at compile time (the loops over m unroll and the pixel loop vectorises).
   STRIA_DECODE_INLINE void Smooth(int n, float* __restrict out) {
-    const int* __restrict link = link_.data() + kMaxSmoothing;
-    int* __restrict half_width = half_width_.data();
+    switch (smoothing_) {
+      case 1: return SmoothWith<1>(n, out);
+      case 2: return SmoothWith<2>(n, out);
+      case 3: return SmoothWith<3>(n, out);
+      case 4: return SmoothWith<4>(n, out);
+      case 5: return SmoothWith<5>(n, out);
+      case 6: return SmoothWith<6>(n, out);
+      case 7: return SmoothWith<7>(n, out);
+      default: return SmoothWith<kMaxSmoothing>(n, out);
+    }
+  }
+
+  template <int kSmoothing>
+  STRIA_DECODE_INLINE void SmoothWith(int n, float* __restrict out) {
+    static_assert(kSmoothing >= 1 && kSmoothing <= kMaxSmoothing, "smoothing out of range");
+    int* __restrict link = link_.data() + kMaxSmoothing;
     float* __restrict value = value_.data() + kMaxSmoothing;
-    float* __restrict sum = sum_.data();
-    for (int m = 1; m <= smoothing_; ++m) link_[static_cast<size_t>(kMaxSmoothing - m)] = 0;
-    for (int m = 0; m <= smoothing_; ++m) link_[static_cast<size_t>(kMaxSmoothing + n - 1 + m)] = 0;
-    for (int m = 1; m <= smoothing_; ++m) value[-m] = value[n - 1 + m] = 0;
+    for (int m = 1; m <= kSmoothing; ++m) link[-m] = 0;
+    for (int m = 0; m <= kSmoothing; ++m) link[n - 1 + m] = 0;
+    for (int m = 1; m <= kSmoothing; ++m) value[-m] = value[n - 1 + m] = 0;
     for (int i = 0; i < n; ++i) value[i] = std::isnan(out[i]) ? 0.0f : out[i];
-    for (int i = 0; i < n; ++i) half_width[i] = 0;
-    for (int h = 1; h <= smoothing_; ++h) {  // window ±h linked: pairs i − h .. i + h − 1
-      for (int i = 0; i < n; ++i) {
-        const int grows = (half_width[i] == h - 1) & (link[i - h] != 0) & (link[i + h - 1] != 0);
-        half_width[i] += grows;
-      }
-    }
-    for (int i = 0; i < n; ++i) sum[i] = static_cast<float>(half_width[i] + 1) * value[i];
-    for (int m = 1; m <= smoothing_; ++m) {
-      for (int i = 0; i < n; ++i) {
-        sum[i] += static_cast<float>(Max(half_width[i] + 1 - m, 0)) * (value[i - m] + value[i + m]);
-      }
-    }
-    for (int i = 0; i < n; ++i) {
-      const int h = half_width[i];
-      const float smoothed = sum[i] / static_cast<float>((h + 1) * (h + 1));
-      const float original = out[i];
-      out[i] = h > 0 ? smoothed : original;
-    }
+    SmoothLine<kSmoothing>(link, value, n, out);
   }
 
   const AxisFrames& axis_;
@@ -805,10 +958,13 @@ class LineSolver {
   const int max_length_;
   std::vector<int> codes_, same_;                    // per pixel (codes one past the line: -1)
   std::vector<float> edge_x_, edge_c_;               // per pixel pair
-  std::vector<int> is_edge_;                         // per pixel pair
-  std::vector<int> left_, right_;                    // per pixel: pixel pair of the run's opening, closing edge
-  std::vector<int> link_, half_width_;               // per pixel (link_ offset by kMaxSmoothing: padding)
-  std::vector<float> value_, sum_;                   // smoothing buffers, value_ padded by kMaxSmoothing
+  std::vector<int> step_;                            // per pixel pair
+  std::vector<int> left_, right_;                    // per pixel: keys of the run's opening, closing edge
+  std::vector<int> link_, refined_;                  // per pixel (link_ offset by kMaxSmoothing: padding)
+  std::vector<float> value_;                         // smoothing input, padded by kMaxSmoothing
+  std::vector<float> left_x_, right_x_;              // per pixel: positions of its run's edges (gathered)
+  std::vector<int> one_sided_;                       // per pixel: an edge, but not two usable ones
+  std::vector<float> position_;                      // position_[i] = i
 };
 
 STRIA_DECODE_CLONES void SolveLine(LineSolver& solver, const uint32_t* words, const uint8_t* labels, int n,

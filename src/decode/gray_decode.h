@@ -58,11 +58,12 @@
 //
 // Performance: one pass over the frames in tiles of 32768 pixels (accumulators in L2, branch-free loops that GCC
 // vectorises, compiled for AVX-512, AVX2 and baseline x86-64 and picked at run time, OpenMP over tiles), then
-// one pass over the code maps per axis (OpenMP over scanlines). Nothing is allocated beyond the output maps and
+// one pass over the code maps per axis (OpenMP over scanlines; per scanline branch-free passes, the run searches
+// as vectorised running max/min scans, see gray_decode.cc). Nothing is allocated beyond the output maps and
 // per-thread buffers under a megabyte; the maps are 2 MiB-aligned huge pages (first writes of fresh maps would
 // otherwise cost a page fault per 4 KiB). bench/gray_decode_bench.cc measures it: 1920x1200, 46 frames, 2 threads
-// of the project's VM, integer codes 5 ms (about half the throughput of merely reading the frames, about 100x
-// OpenCV's getProjPixel), with sub-pixel refinement 36 ms.
+// of the project's VM, integer codes 5-6 ms (about half the throughput of merely reading the frames, about 100x
+// OpenCV's getProjPixel); docs/results.md has the measured figures with and without sub-pixel refinement.
 #pragma once
 
 #include <string>
