@@ -10,13 +10,29 @@
 #include <opencv2/core/mat.hpp>
 
 #include "capture/session.h"
+#include "util/error.h"
 
 namespace stria {
+
+// What a device's timestamp marks (V4L2_BUF_FLAG_TSTAMP_SRC_SOE / _EOF).
+enum class TimestampSource { kUnknown, kStartOfExposure, kEndOfFrame };
 
 struct CapturedFrame {
   cv::Mat image;
   int64_t timestamp_ns = -1;
   int64_t sequence = 0;  // frame counter of the device
+  TimestampSource timestamp_source = TimestampSource::kUnknown;
+  // When the exposure began (CLOCK_MONOTONIC), -1 = unknown: the timestamp itself for start-of-exposure stamps;
+  // for end-of-frame stamps the timestamp minus the exposure time and one frame period of readout (an early
+  // estimate, so a sync policy errs toward rejecting a frame).
+  int64_t exposure_start_ns = -1;
+};
+
+// The device disappeared (a V4L2 camera unplugged: ENODEV). The message names the device; frames already
+// written stay on disk.
+class DeviceGoneError : public InputError {
+ public:
+  using InputError::InputError;
 };
 
 class Camera {

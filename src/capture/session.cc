@@ -349,6 +349,19 @@ std::string ManifestToYaml(const SessionManifest& manifest) {
 
   if (!manifest.ground_truth.empty()) out << YAML::Key << "ground_truth" << YAML::Value << manifest.ground_truth;
   if (!manifest.calibration.empty()) out << YAML::Key << "calibration" << YAML::Value << manifest.calibration;
+  if (manifest.turntable.known) {
+    const TurntableInfo& turntable = manifest.turntable;
+    out << YAML::Key << "turntable" << YAML::Value << YAML::Flow << YAML::BeginMap;
+    for (int i = 0; i < 3; ++i) {
+      out << YAML::Key << std::string("point_") + "xyz"[i] + "_mm";
+      out << YAML::Value << DoubleText(turntable.point_mm[i]);
+    }
+    for (int i = 0; i < 3; ++i) {
+      out << YAML::Key << std::string("axis_") + "xyz"[i] << YAML::Value << DoubleText(turntable.axis[i]);
+    }
+    if (turntable.has_plate) out << YAML::Key << "plate_z_mm" << YAML::Value << DoubleText(turntable.plate_z_mm);
+    out << YAML::EndMap;
+  }
 
   out << YAML::Key << "frames" << YAML::Value;
   if (manifest.frames.empty()) {
@@ -408,6 +421,30 @@ SessionManifest ParseManifest(const std::string& yaml_text, const std::string& w
 
     manifest.ground_truth = top.Optional<std::string>("ground_truth", "", "a folder path");
     manifest.calibration = top.Optional<std::string>("calibration", "", "a file path");
+    const YAML::Node turntable_node = top.Find("turntable");
+    if (turntable_node.IsDefined() && !turntable_node.IsNull()) {
+      MapReader turntable(turntable_node, "turntable", where);
+      TurntableInfo& info = manifest.turntable;
+      info.known = true;
+      for (int i = 0; i < 3; ++i) {
+        info.point_mm[i] = turntable.Required<double>(std::string("point_") + "xyz"[i] + "_mm", "a number");
+        info.axis[i] = turntable.Required<double>(std::string("axis_") + "xyz"[i], "a number");
+      }
+      for (int i = 0; i < 3; ++i) {
+        if (!std::isfinite(info.point_mm[i]) || !std::isfinite(info.axis[i])) {
+          turntable.Fail("axis_x", "key 'turntable' has a value that is not a finite number");
+        }
+      }
+      if (info.axis[0] == 0 && info.axis[1] == 0 && info.axis[2] == 0) {
+        turntable.Fail("axis_x", "key 'turntable' has a zero axis direction; give the axis as a non-zero vector");
+      }
+      const YAML::Node plate = turntable.Find("plate_z_mm");
+      if (plate.IsDefined() && !plate.IsNull()) {
+        info.has_plate = true;
+        info.plate_z_mm = turntable.Optional<double>("plate_z_mm", 0.0, "a number");
+      }
+      turntable.WarnAboutUnknownKeys();
+    }
     manifest.frames = ParseFrames(top.Require("frames"), manifest.patterns, num_patterns, where);
     top.WarnAboutUnknownKeys();
     return manifest;
@@ -440,6 +477,16 @@ SessionWriter::SessionWriter(const std::string& folder, SessionManifest manifest
   }
   MakeDirectories((fs::path(folder_) / kFramesFolder).string());
   manifest_.status = SessionStatus::kPartial;
+  manifest_.status_reason = kRecordingReason;
+  WriteManifest();
+}
+
+SessionWriter::SessionWriter(const std::string& folder, Resume) : folder_(folder) {
+  manifest_ = Session::Open(folder_).manifest();
+  if (manifest_.status == SessionStatus::kComplete) {
+    ThrowInputError(folder_, "the session is complete; there is nothing to resume", "Record into a new folder");
+  }
+  num_patterns_ = NumPatterns(manifest_.patterns);
   manifest_.status_reason = kRecordingReason;
   WriteManifest();
 }

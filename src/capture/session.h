@@ -41,6 +41,17 @@ struct FrameRecord {
 
 enum class SessionStatus { kComplete, kPartial };
 
+// The turntable of a multi-view session: its axis in the camera frame (docs/session-format.md `turntable:`,
+// docs/conventions.md "turntable frame"). A view at turntable_deg = a shows the object turned by a degrees,
+// right-handed about `axis`, through `point_mm`.
+struct TurntableInfo {
+  bool known = false;  // false: no turntable key (single-view sessions, or poses not known)
+  double point_mm[3] = {0, 0, 500};  // a point on the axis, camera frame, mm
+  double axis[3] = {0, -1, 0};       // the axis direction, camera frame (normalised by readers; not zero)
+  bool has_plate = false;            // the plate's height is known
+  double plate_z_mm = 0;             // turntable-frame z of the plate's top (the object stands on it), mm
+};
+
 struct SessionManifest {
   int format_version = 1;
   CameraInfo camera;
@@ -51,6 +62,7 @@ struct SessionManifest {
   std::string status_reason;  // why partial ("writer interrupted", "camera unplugged: /dev/video0")
   std::string ground_truth;   // folder with simulator ground truth, relative; empty when none
   std::string calibration;    // calibration file recorded with the scan, relative; empty when none
+  TurntableInfo turntable;    // the turntable axis of a multi-view session (`known` false when absent)
   std::string created;        // ISO 8601 UTC
   std::string software;       // "stria 0.1.0"
   std::string notes;          // free text (importer provenance, operator remarks)
@@ -75,6 +87,11 @@ class SessionWriter {
   // session.yaml or a non-empty frames/) unless `overwrite`, which deletes only session.yaml and frames/; or when
   // it cannot be written; or when NumPatterns rejects the pattern spec. `manifest.frames` must be empty.
   SessionWriter(const std::string& folder, SessionManifest manifest, bool overwrite = false);
+  // Reopens the partial session in `folder` to add the frames it lacks (`stria record --resume`): the manifest
+  // is read and validated as Session::Open does, its frames are kept and it is marked "recording in progress"
+  // again. Throws InputError naming the folder when it holds no session or a complete one.
+  struct Resume {};
+  SessionWriter(const std::string& folder, Resume);
   ~SessionWriter();  // an unfinished session stays partial ("writer closed before Finish")
   SessionWriter(const SessionWriter&) = delete;
   SessionWriter& operator=(const SessionWriter&) = delete;

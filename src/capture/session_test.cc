@@ -214,6 +214,29 @@ TEST(ManifestTest, YamlRoundTripKeepsEveryField) {
   }
 }
 
+TEST(ManifestTest, TurntableRoundTripsAndDefaultsToUnknown) {
+  SessionManifest manifest = TestManifest(8, 1);
+  EXPECT_FALSE(ParseManifest(ManifestToYaml(manifest), "memory").turntable.known);
+  manifest.turntable.known = true;
+  manifest.turntable.point_mm[0] = 1.5;
+  manifest.turntable.point_mm[2] = 512.25;
+  manifest.turntable.axis[2] = -0.3;
+  manifest.turntable.has_plate = true;
+  manifest.turntable.plate_z_mm = -49.5;
+  const std::string yaml = ManifestToYaml(manifest);
+  const SessionManifest back = ParseManifest(yaml, "memory");
+  ASSERT_TRUE(back.turntable.known);
+  for (int i = 0; i < 3; ++i) {
+    EXPECT_EQ(back.turntable.point_mm[i], manifest.turntable.point_mm[i]);
+    EXPECT_EQ(back.turntable.axis[i], manifest.turntable.axis[i]);
+  }
+  EXPECT_TRUE(back.turntable.has_plate);
+  EXPECT_EQ(back.turntable.plate_z_mm, -49.5);
+  // A zero axis names the key.
+  const std::string zero = Replace(Replace(yaml, "axis_y: -1", "axis_y: 0"), "axis_z: -0.3", "axis_z: 0");
+  EXPECT_THAT(InputErrorText([&] { ParseManifest(zero, "s.yaml"); }), HasSubstr("zero axis direction"));
+}
+
 TEST(ManifestTest, HandWrittenManifestGetsDefaults) {
   const SessionManifest manifest = ParseManifest(HandManifest(kTwoFrames), "hand.yaml");
   EXPECT_EQ(manifest.status, SessionStatus::kComplete);

@@ -1,0 +1,21 @@
+# A simulated station: the simulated rig is the device. `stria record --rig config/station.sim.yaml --out S` runs
+# the real recording path (V4L2 camera code on a fake device, software sync, crash-safe session writing) on a
+# virtual clock, and the session carries ground truth, so `stria reconstruct S --out S/reconstruction` is measured.
+camera:
+  kind: sim
+  device: /dev/video0        # the fake device's node name (used in messages)
+  exposure_us: 10000
+projector:
+  kind: sim
+sync:
+  policy: software
+  latency_ms: 70             # the simulated projector lags 60 ms (sim.latency_ms); `stria devices --measure-latency` finds it
+sim:
+  scene: plane               # plane, sphere, box, step, vgroove, bunny
+  distance_mm: 500
+  scale: 0.25                # of the default rig: camera 320x256, projector 256x192
+  noise: 0.01
+  latency_ms: 60             # the truth the sync policy does not know
+  fps: 30
+  timestamp_soe: true        # false: end-of-frame timestamps, as vivid gives
+  # faults: [{kind: enodev, sequence: 60}]   # unplug the camera at frame 60 (also eintr, eagain, error, eio, drop)

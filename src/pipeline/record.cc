@@ -1,0 +1,283 @@
+#include "pipeline/record.h"
+
+#include <linux/videodev2.h>
+
+#include <chrono>
+#include <map>
+#include <memory>
+#include <set>
+#include <sstream>
+
+#include <opencv2/core.hpp>
+
+#include "capture/libusb_hid_transport.h"
+#include "capture/session.h"
+#include "geometry/mesh.h"
+#include "pattern/gray_code.h"
+#include "sim/ground_truth.h"
+#include "sim/sim_rig.h"
+#include "util/error.h"
+#include "util/file_util.h"
+#include "util/logging.h"
+#include "util/options.h"
+
+namespace stria {
+namespace {
+
+constexpr int64_t kNsPerMs = 1'000'000;
+
+// The simulated projector: the light changes `latency_ns` after Show, on the virtual clock.
+class SimProjector final : public Projector {
+ public:
+  SimProjector(VirtualClock* clock, int width, int height, int64_t latency_ns)
+      : clock_(clock), width_(width), height_(height), latency_ns_(latency_ns) {}
+  ProjectorInfo Info() const override { return {"sim", width_, height_}; }
+  void Load(const std::vector<cv::Mat>& patterns) override {
+    for (const cv::Mat& image : patterns) {
+      STRIA_CHECK(image.cols == width_ && image.rows == height_ && image.type() == CV_8UC1);
+    }
+    patterns_ = patterns;
+    changes_.clear();
+  }
+  int NumLoaded() const override { return static_cast<int>(patterns_.size()); }
+  ShowResult Show(int index) override {
+    STRIA_CHECK(index >= 0 && index < NumLoaded()) << index;
+    const int64_t now = clock_->NowNs();
+    changes_[now + latency_ns_] = index;
+    clock_->Advance(kNsPerMs);  // a show takes a millisecond
+    return {index, now, ShowTimeSource::kVirtual};
+  }
+  // The pattern lit at `time_ns`, -1 = none yet (dark).
+  int LitAt(int64_t time_ns) const {
+    const auto it = changes_.upper_bound(time_ns);
+    return it == changes_.begin() ? -1 : std::prev(it)->second;
+  }
+  cv::Mat Image(int index) const { return index < 0 ? cv::Mat() : patterns_[index]; }
+
+ private:
+  VirtualClock* clock_;
+  int width_;
+  int height_;
+  int64_t latency_ns_;
+  std::vector<cv::Mat> patterns_;
+  std::map<int64_t, int> changes_;
+};
+
+// The devices of a station, closed in reverse order (the camera before the fake device it uses).
+struct StationDevices {
+  std::unique_ptr<Clock> clock;
+  VirtualClock* virtual_clock = nullptr;
+  std::unique_ptr<SimRig> rig;
+  std::unique_ptr<FakeV4l2Device> fake_device;
+  std::unique_ptr<LibusbHidTransport> usb;
+  std::unique_ptr<Projector> projector;
+  SimProjector* sim_projector = nullptr;
+  std::unique_ptr<V4l2Camera> camera;
+};
+
+SimRigOptions SimOptions(const SimStationConfig& sim) {
+  SimRigOptions options;
+  options.rig = ScaledSimCalibration(sim.scale);
+  options.scene.name = sim.scene;
+  options.scene.distance_mm = sim.distance_mm;
+  options.photometry.noise_sigma = sim.noise;
+  options.seed = sim.seed;
+  return options;
+}
+
+std::unique_ptr<StationDevices> OpenStation(const StationConfig& station) {
+  auto devices = std::make_unique<StationDevices>();
+  if (station.camera_kind == "sim") {
+    if (station.sync_policy != "software") {
+      ThrowInputError(station.path, "sim stations use sync.policy software",
+                      "The simulated projector has no trigger output");
+    }
+    auto clock = std::make_unique<VirtualClock>();
+    devices->virtual_clock = clock.get();
+    devices->clock = std::move(clock);
+    devices->rig = std::make_unique<SimRig>(SimOptions(station.sim));
+    const LensModel& camera = devices->rig->options().rig.camera;
+    const LensModel& projector = devices->rig->options().rig.projector;
+    FakeV4l2DeviceOptions fake;
+    fake.path = station.camera.device;
+    fake.by_id.clear();
+    fake.card = "Stria simulated camera";
+    fake.driver = "stria-sim";
+    fake.formats = {{V4L2_PIX_FMT_GREY, {{camera.width, camera.height}}, {station.sim.fps}}};
+    fake.timestamp_soe = station.sim.timestamp_soe;
+    devices->fake_device = std::make_unique<FakeV4l2Device>(fake, devices->virtual_clock);
+    for (const FakeFault& fault : station.sim.faults) devices->fake_device->AddFault(fault);
+    auto sim_projector = std::make_unique<SimProjector>(
+        devices->virtual_clock, projector.width, projector.height,
+        static_cast<int64_t>(station.sim.latency_ms * kNsPerMs));
+    devices->sim_projector = sim_projector.get();
+    devices->projector = std::move(sim_projector);
+    // A frame shows what was lit over its exposure: one render when nothing changed, the mean of the two when
+    // the pattern changed during it (a torn frame, which the sync policy must avoid).
+    const SimRig* rig = devices->rig.get();
+    const SimProjector* lit = devices->sim_projector;
+    const FakeV4l2Device* device = devices->fake_device.get();
+    devices->fake_device->SetFrameSource([rig, lit, device](int64_t start, int64_t sequence, cv::Size) {
+      const int64_t exposure = int64_t{device->ControlValue(V4L2_CID_EXPOSURE_ABSOLUTE)} * 100'000;
+      const int first = lit->LitAt(start);
+      const int last = lit->LitAt(start + exposure - 1);
+      const cv::Mat a = rig->Render(lit->Image(first), static_cast<int>(sequence));
+      if (first == last) return a;
+      cv::Mat mixed;
+      cv::addWeighted(a, 0.5, rig->Render(lit->Image(last), static_cast<int>(sequence)), 0.5, 0, mixed);
+      return mixed;
+    });
+    V4l2CameraOptions options = station.camera;
+    options.width = camera.width;
+    options.height = camera.height;
+    options.fps = station.sim.fps;
+    devices->camera = std::make_unique<V4l2Camera>(options, devices->fake_device.get(), devices->virtual_clock);
+    return devices;
+  }
+  devices->clock = std::make_unique<MonotonicClock>();
+  if (station.projector_kind == "display") {
+    devices->projector = std::make_unique<DisplayProjector>(station.display, devices->clock.get());
+  } else {
+    devices->usb = std::make_unique<LibusbHidTransport>();
+    devices->projector =
+        std::make_unique<Dlpc350Projector>(devices->usb.get(), devices->clock.get(), station.lightcrafter);
+  }
+  devices->camera = std::make_unique<V4l2Camera>(station.camera, nullptr, devices->clock.get());
+  return devices;
+}
+
+PatternSequenceSpec StationPatterns(const StationConfig& station, const ProjectorInfo& projector) {
+  PatternSequenceSpec spec = station.patterns;
+  if (spec.family == "gray") {
+    GrayCodeOptions gray;
+    gray.projector_width = projector.width;
+    gray.projector_height = projector.height;
+    PatternSequenceSpec defaults = ToSpec(gray);
+    for (const auto& [key, value] : station.patterns.params) defaults.params[key] = value;
+    spec = defaults;
+  }
+  NumPatterns(spec);  // InputError for a bad family or parameter
+  return spec;
+}
+
+}  // namespace
+
+std::string RecordOptions::Check() const {
+  STRIA_CHECK_OPTION(!out.empty(), "out is empty; give the session folder");
+  STRIA_CHECK_OPTION_GE(view, 0);
+  STRIA_CHECK_OPTION(!(resume && overwrite), "resume and overwrite exclude each other");
+  return {};
+}
+
+std::string RecordSummary::BriefReport() const {
+  std::ostringstream text;
+  text << "recorded " << captured << " of " << patterns << " frames";
+  if (already_present > 0) text << " (" << already_present << " kept from the earlier run)";
+  text << " in " << seconds << " s into " << out << "\n";
+  text << "sync: latency " << latency_ms << " ms, " << rejected_frames << " frames rejected, " << reshows
+       << " re-shows";
+  return text.str();
+}
+
+RecordSummary RecordScan(const StationConfig& station, const RecordOptions& options) {
+  ThrowIfInvalid(options, "RecordOptions");
+  const auto wall_start = std::chrono::steady_clock::now();
+  std::unique_ptr<StationDevices> devices = OpenStation(station);
+  Projector& projector = *devices->projector;
+  V4l2Camera& camera = *devices->camera;
+
+  const PatternSequenceSpec spec = StationPatterns(station, projector.Info());
+  const int num_patterns = NumPatterns(spec);
+  std::vector<cv::Mat> images;
+  for (int i = 0; i < num_patterns; ++i) images.push_back(RenderPattern(spec, i));
+  projector.Load(images);
+
+  std::unique_ptr<SessionWriter> writer;
+  if (options.resume) {
+    writer = std::make_unique<SessionWriter>(options.out, SessionWriter::Resume{});
+    const SessionManifest& m = writer->manifest();
+    if (m.patterns.family != spec.family || m.patterns.params != spec.params ||
+        m.camera.width != camera.Info().width || m.camera.height != camera.Info().height) {
+      ThrowInputError(options.out, "the partial session was recorded with other patterns or another camera size",
+                      "Resume with the station file it was recorded with, or record into a new folder");
+    }
+  } else {
+    SessionManifest manifest;
+    manifest.camera = camera.Info();
+    manifest.projector = projector.Info();
+    manifest.patterns = spec;
+    manifest.notes = "recorded by stria record with " + station.path;
+    const bool sim = station.camera_kind == "sim";
+    if (sim) {
+      manifest.ground_truth = "ground_truth";
+      manifest.calibration = "ground_truth/calibration.yaml";
+      manifest.notes += " (simulated scene '" + station.sim.scene + "')";
+    } else if (!station.calibration.empty()) {
+      manifest.calibration = "calibration.yaml";
+    }
+    writer = std::make_unique<SessionWriter>(options.out, manifest, options.overwrite);
+    if (sim) {
+      WriteGroundTruth(options.out + "/ground_truth", devices->rig->truth());
+      WriteMeshPly(options.out + "/ground_truth/scene.ply", devices->rig->scene_mesh());
+    } else if (!station.calibration.empty()) {
+      WriteFileAtomic(options.out + "/calibration.yaml", ReadFile(station.calibration));
+    }
+  }
+
+  std::set<int> present;
+  for (const FrameRecord& frame : writer->manifest().frames) {
+    if (frame.view == options.view) present.insert(frame.pattern);
+  }
+  std::vector<int> missing;
+  for (int i = 0; i < num_patterns; ++i) {
+    if (present.count(i) == 0) missing.push_back(i);
+  }
+  RecordSummary summary;
+  summary.out = options.out;
+  summary.patterns = num_patterns;
+  summary.already_present = static_cast<int>(present.size());
+  summary.latency_ms = station.sync.latency_ms;
+
+  const std::unique_ptr<SyncPolicy> policy = MakeSyncPolicy(station.sync_policy, station.sync, station.path);
+  LogHeading("record " + std::to_string(missing.size()) + " patterns (" + policy->Name() + " sync, latency " +
+             std::to_string(static_cast<int>(station.sync.latency_ms)) + " ms) into " + options.out);
+  Progress progress("Recording", static_cast<int64_t>(missing.size()));
+  try {
+    policy->Acquire(projector, camera, missing, [&](const SyncedFrame& synced) {
+      writer->AddFrame(synced.pattern, synced.frame.image, options.view, synced.frame.timestamp_ns);
+      ++summary.captured;
+      summary.rejected_frames += synced.rejected_frames;
+      summary.reshows += synced.shows - 1;
+      progress.Update(summary.captured);
+    });
+  } catch (const DeviceGoneError&) {
+    progress.Finish();
+    writer->Abort("camera unplugged: " + camera.device());
+    throw;
+  } catch (const InputError& e) {
+    progress.Finish();
+    writer->Abort(e.what());
+    throw;
+  }
+  progress.Finish();
+  writer->Finish();
+  summary.seconds = std::chrono::duration<double>(std::chrono::steady_clock::now() - wall_start).count();
+  return summary;
+}
+
+MeasureLatencySummary MeasureStationLatency(const StationConfig& station, const LatencyOptions& options) {
+  std::unique_ptr<StationDevices> devices = OpenStation(station);
+  const ProjectorInfo info = devices->projector->Info();
+  devices->projector->Load({cv::Mat(info.height, info.width, CV_8UC1, cv::Scalar(0)),
+                            cv::Mat(info.height, info.width, CV_8UC1, cv::Scalar(255))});
+  LatencyOptions latency = options;
+  latency.pattern_black = 0;
+  latency.pattern_white = 1;
+  MeasureLatencySummary summary;
+  summary.result = MeasureLatency(*devices->projector, *devices->camera, latency);
+  summary.camera = devices->camera->Info().id;
+  summary.projector = info.id;
+  return summary;
+}
+
+}  // namespace stria
