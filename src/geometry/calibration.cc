@@ -1,5 +1,6 @@
 #include "geometry/calibration.h"
 
+#include <algorithm>
 #include <cmath>
 #include <filesystem>
 #include <initializer_list>
@@ -279,6 +280,42 @@ std::string OpenCvStereoImportOptions::Check() const {
   return {};
 }
 
+// The optional keys of a calibration run; `run->present` when the file has 'board'.
+static void ReadRunInfo(const cv::FileStorage& storage, const std::string& path, CalibrationRunInfo* run) {
+  const cv::FileNode board = storage["board"];
+  if (board.empty()) return;
+  if (!board.isString()) ThrowInputError(path, "key 'board' is not a string", "Recalibrate or fix the file");
+  run->present = true;
+  run->board = static_cast<std::string>(board);
+  const auto read_vector = [&](const char* key, size_t expected, std::vector<double>* out) {
+    const cv::FileNode node = storage[key];
+    if (node.empty()) return;
+    if (!node.isSeq()) ThrowInputError(path, std::string("key '") + key + "' is not a list", "Recalibrate or fix the file");
+    node >> *out;
+    if (expected > 0 && out->size() != expected) {
+      ThrowInputError(path, std::string("key '") + key + "' has " + std::to_string(out->size()) + " values, expected " +
+                                std::to_string(expected), "Recalibrate or fix the file");
+    }
+  };
+  std::vector<double> values;
+  read_vector("view_rms_px", 0, &run->view_rms_px);
+  const cv::FileNode views = storage["view_ids"];
+  if (!views.empty() && views.isSeq()) views >> run->views;
+  read_vector("camera_sigma", LensModel::kNumParams, &values);
+  std::copy(values.begin(), values.end(), run->camera_sigma.begin());
+  values.clear();
+  read_vector("projector_sigma", LensModel::kNumParams, &values);
+  std::copy(values.begin(), values.end(), run->projector_sigma.begin());
+  values.clear();
+  read_vector("projector_from_camera_R_sigma_deg", 3, &values);
+  std::copy(values.begin(), values.end(), run->rotation_sigma_deg.begin());
+  values.clear();
+  read_vector("projector_from_camera_t_sigma_mm", 3, &values);
+  std::copy(values.begin(), values.end(), run->translation_sigma_mm.begin());
+  run->heldout_rms_px = ReadOptionalReal(storage, path, "heldout_rms_px", -1);
+  run->outliers = static_cast<int>(ReadOptionalReal(storage, path, "outliers", 0));
+}
+
 void WriteCalibration(const std::string& path, const RigCalibration& calibration) {
   const std::string problem = calibration.Check();
   STRIA_CHECK(problem.empty()) << "WriteCalibration: invalid calibration: " << problem;
@@ -290,6 +327,20 @@ void WriteCalibration(const std::string& path, const RigCalibration& calibration
   if (calibration.rms_camera_px >= 0) storage << "rms_camera_px" << calibration.rms_camera_px;
   if (calibration.rms_projector_px >= 0) storage << "rms_projector_px" << calibration.rms_projector_px;
   if (calibration.rms_stereo_px >= 0) storage << "rms_stereo_px" << calibration.rms_stereo_px;
+  const CalibrationRunInfo& run = calibration.run;
+  if (run.present) {
+    storage << "board" << run.board;
+    storage << "view_ids" << run.views;
+    storage << "view_rms_px" << run.view_rms_px;
+    storage << "camera_sigma" << std::vector<double>(run.camera_sigma.begin(), run.camera_sigma.end());
+    storage << "projector_sigma" << std::vector<double>(run.projector_sigma.begin(), run.projector_sigma.end());
+    storage << "projector_from_camera_R_sigma_deg"
+            << std::vector<double>(run.rotation_sigma_deg.begin(), run.rotation_sigma_deg.end());
+    storage << "projector_from_camera_t_sigma_mm"
+            << std::vector<double>(run.translation_sigma_mm.begin(), run.translation_sigma_mm.end());
+    storage << "heldout_rms_px" << run.heldout_rms_px;
+    storage << "outliers" << run.outliers;
+  }
   storage << "source" << calibration.source;
   storage << "created" << UtcNowIso8601();
   storage << "stria_version" << STRIA_VERSION;
@@ -323,6 +374,7 @@ RigCalibration ReadCalibration(const std::string& path) {
     if (!source.isString()) ThrowInputError(path, "key 'source' is not a string");
     calibration.source = static_cast<std::string>(source);
   }
+  ReadRunInfo(storage, path, &calibration.run);
   return calibration;
 }
 

@@ -1,12 +1,29 @@
 // A camera-projector rig's calibration and its file (YAML in OpenCV FileStorage form, docs/calibration-format.md).
 #pragma once
 
+#include <array>
 #include <string>
+#include <vector>
 
 #include "geometry/lens_model.h"
 #include "geometry/rigid3.h"
 
 namespace stria {
+
+// What a calibration run (stria calibrate) reports about itself; optional keys of the file, written when
+// `present`. RMS values are RMS of 2-D residual lengths (docs/calibration-format.md).
+struct CalibrationRunInfo {
+  bool present = false;
+  std::string board;                  // e.g. "chessboard 9x7 inner corners, 32.75 mm squares"
+  std::vector<int> views;             // the session views used
+  std::vector<double> view_rms_px;    // per used view, camera and projector residuals pooled
+  std::array<double, LensModel::kNumParams> camera_sigma{};     // 1-sigma, LensModel::Params order; 0 = fixed
+  std::array<double, LensModel::kNumParams> projector_sigma{};
+  std::array<double, 3> rotation_sigma_deg{};   // projector_from_camera, angle-axis components
+  std::array<double, 3> translation_sigma_mm{};
+  double heldout_rms_px = -1;         // leave-one-pose-out RMS, -1 = not run
+  int outliers = 0;                   // rejected observations
+};
 
 struct RigCalibration {
   LensModel camera;
@@ -18,13 +35,16 @@ struct RigCalibration {
   double rms_projector_px = -1;
   double rms_stereo_px = -1;
   std::string source;  // who made it: "stria simulate", "imported from <file>", ...
+  CalibrationRunInfo run;  // optional report of the calibration run
 
   std::string Check() const;  // "" when valid
 };
 
 // Writes `calibration` to `path` (.yaml) atomically with the keys camera_size, camera_K, camera_dist,
 // projector_size, projector_K, projector_dist, projector_from_camera_R, projector_from_camera_t (mm),
-// the rms_* keys when known, source, created (ISO date) and stria_version.
+// the rms_* keys when known, source, created (ISO date) and stria_version; when calibration.run.present also
+// board, view_ids, view_rms_px, camera_sigma, projector_sigma, projector_from_camera_R_sigma_deg,
+// projector_from_camera_t_sigma_mm, heldout_rms_px and outliers (read back by ReadCalibration when present).
 void WriteCalibration(const std::string& path, const RigCalibration& calibration);
 
 // Reads a file written by WriteCalibration (or by hand in the same form: the "%YAML:1.0" line may be left out,

@@ -195,6 +195,40 @@ TEST(CalibrationFileTest, RoundTripIsExact) {
   EXPECT_EQ(t.cols, 1);
 }
 
+TEST(CalibrationFileTest, CalibrationRunInfoRoundTripsAndIsOptional) {
+  const std::string path = MakeTestFolder() + "/rig.yaml";
+  RigCalibration calibration = SampleCalibration();
+  CalibrationRunInfo& run = calibration.run;
+  run.present = true;
+  run.board = "chessboard 9x7 inner corners, 32.75 mm squares";
+  run.views = {0, 2, 3};
+  run.view_rms_px = {0.11, 0.12, 0.13};
+  for (int i = 0; i < LensModel::kNumParams; ++i) {
+    run.camera_sigma[i] = 0.1 * (i + 1);
+    run.projector_sigma[i] = 0.2 * (i + 1);
+  }
+  run.rotation_sigma_deg = {0.01, 0.02, 0.03};
+  run.translation_sigma_mm = {0.04, 0.05, 0.06};
+  run.heldout_rms_px = 0.14;
+  run.outliers = 3;
+  WriteCalibration(path, calibration);
+  const RigCalibration read = ReadCalibration(path);
+  ASSERT_TRUE(read.run.present);
+  EXPECT_EQ(read.run.board, run.board);
+  EXPECT_EQ(read.run.views, run.views);
+  EXPECT_EQ(read.run.view_rms_px, run.view_rms_px);
+  EXPECT_EQ(read.run.camera_sigma, run.camera_sigma);
+  EXPECT_EQ(read.run.projector_sigma, run.projector_sigma);
+  EXPECT_EQ(read.run.rotation_sigma_deg, run.rotation_sigma_deg);
+  EXPECT_EQ(read.run.translation_sigma_mm, run.translation_sigma_mm);
+  EXPECT_EQ(read.run.heldout_rms_px, 0.14);
+  EXPECT_EQ(read.run.outliers, 3);
+  // Without a run the keys are absent and read back as absent.
+  WriteCalibration(path, SampleCalibration());
+  EXPECT_EQ(ReadFile(path).find("camera_sigma"), std::string::npos);
+  EXPECT_FALSE(ReadCalibration(path).run.present);
+}
+
 TEST(CalibrationFileTest, UnknownRmsValuesAreNotWritten) {
   const std::string path = MakeTestFolder() + "/rig.yaml";
   RigCalibration calibration = SampleCalibration();

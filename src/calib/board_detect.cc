@@ -1,0 +1,251 @@
+#include "calib/board_detect.h"
+
+#include <algorithm>
+#include <cmath>
+
+#include <opencv2/calib3d.hpp>
+#include <opencv2/imgproc.hpp>
+
+#include "util/error.h"
+#include "util/options.h"
+
+namespace stria {
+namespace {
+
+cv::Mat To8Bit(const cv::Mat& image) {
+  STRIA_CHECK(image.type() == CV_8UC1 || image.type() == CV_16UC1) << "board image type " << image.type();
+  if (image.type() == CV_8UC1) return image;
+  cv::Mat out;
+  image.convertTo(out, CV_8U, 1.0 / 257.0);
+  return out;
+}
+
+// Mean gradient magnitude over the strongest 1 % of pixels, divided by the image's contrast (p99 - p1).
+double Sharpness(const cv::Mat& gray) {
+  cv::Mat gx, gy, magnitude;
+  cv::Sobel(gray, gx, CV_32F, 1, 0, 3, 1.0 / 8);
+  cv::Sobel(gray, gy, CV_32F, 0, 1, 3, 1.0 / 8);
+  cv::magnitude(gx, gy, magnitude);
+  std::vector<float> values(magnitude.begin<float>(), magnitude.end<float>());
+  std::vector<uint8_t> intensities(gray.begin<uint8_t>(), gray.end<uint8_t>());
+  if (values.empty()) return 0;
+  const size_t top = std::max<size_t>(1, values.size() / 100);
+  std::nth_element(values.begin(), values.begin() + static_cast<std::ptrdiff_t>(top), values.end(),
+                   std::greater<float>());
+  double sum = 0;
+  for (size_t i = 0; i < top; ++i) sum += static_cast<double>(values[i]);
+  std::sort(intensities.begin(), intensities.end());
+  const double contrast = intensities[intensities.size() * 99 / 100] - intensities[intensities.size() / 100];
+  return contrast > 0 ? sum / static_cast<double>(top) / contrast : 0;
+}
+
+// Fraction of the image border's pixels in the bright (Otsu) class.
+double BrightBorderFraction(const cv::Mat& gray) {
+  cv::Mat binary;
+  cv::threshold(gray, binary, 0, 255, cv::THRESH_BINARY | cv::THRESH_OTSU);
+  int bright = 0, total = 0;
+  for (int x = 0; x < binary.cols; ++x) {
+    bright += (binary.at<uint8_t>(0, x) > 0) + (binary.at<uint8_t>(binary.rows - 1, x) > 0);
+    total += 2;
+  }
+  for (int y = 0; y < binary.rows; ++y) {
+    bright += (binary.at<uint8_t>(y, 0) > 0) + (binary.at<uint8_t>(y, binary.cols - 1) > 0);
+    total += 2;
+  }
+  return total > 0 ? static_cast<double>(bright) / total : 0;
+}
+
+}  // namespace
+
+std::string ChessboardSpec::Check() const {
+  STRIA_CHECK_OPTION_GE(cols, 2);
+  STRIA_CHECK_OPTION_GE(rows, 2);
+  STRIA_CHECK_OPTION(cols != rows, "cols = rows = " + std::to_string(cols) +
+                                       "; a square corner grid is ambiguous under rotation, use cols != rows");
+  STRIA_CHECK_OPTION_GT(square_mm, 0.0);
+  return {};
+}
+
+std::vector<Eigen::Vector3d> ChessboardSpec::Corners() const {
+  std::vector<Eigen::Vector3d> corners;
+  for (int j = 0; j < rows; ++j) {
+    for (int i = 0; i < cols; ++i) corners.emplace_back(i * square_mm, j * square_mm, 0);
+  }
+  return corners;
+}
+
+ChessboardSpec ParseBoardSize(const std::string& text, double square_mm, const std::string& where) {
+  ChessboardSpec board;
+  board.square_mm = square_mm;
+  const size_t x = text.find('x');
+  try {
+    if (x == std::string::npos) throw std::invalid_argument("no x");
+    size_t used = 0;
+    board.cols = std::stoi(text.substr(0, x), &used);
+    if (used != x) throw std::invalid_argument("cols");
+    board.rows = std::stoi(text.substr(x + 1), &used);
+    if (used != text.size() - x - 1) throw std::invalid_argument("rows");
+  } catch (const std::exception&) {
+    ThrowInputError(where, "'" + text + "' is not a board size", "Give the inner corners as COLSxROWS, e.g. 9x7");
+  }
+  const std::string violation = board.Check();
+  if (!violation.empty()) ThrowInputError(where, violation, "Fix the board size or square size");
+  return board;
+}
+
+const char* BoardStatusName(BoardStatus status) {
+  switch (status) {
+    case BoardStatus::kFound: return "found";
+    case BoardStatus::kNotFound: return "not found";
+    case BoardStatus::kPartlyOutOfView: return "partly out of view";
+    case BoardStatus::kBlurred: return "blurred";
+  }
+  return "?";
+}
+
+std::string BoardDetectOptions::Check() const {
+  STRIA_CHECK_OPTION_GE(subpixel_half_window_px, 1);
+  STRIA_CHECK_OPTION_GE(min_sharpness, 0.0);
+  STRIA_CHECK_OPTION_GE(border_fraction, 0.0);
+  return {};
+}
+
+BoardDetection DetectChessboard(const cv::Mat& image, const ChessboardSpec& board,
+                                const BoardDetectOptions& options) {
+  STRIA_CHECK(board.Check().empty()) << board.Check();
+  STRIA_CHECK(options.Check().empty()) << options.Check();
+  const cv::Mat gray = To8Bit(image);
+  BoardDetection detection;
+  detection.sharpness = Sharpness(gray);
+  const cv::Size pattern(board.cols, board.rows);
+  std::vector<cv::Point2f> corners;
+  const bool sharp = detection.sharpness >= options.min_sharpness;
+  bool found = sharp && cv::findChessboardCornersSB(gray, pattern, corners, cv::CALIB_CB_NORMALIZE_IMAGE);
+  if (sharp && !found) {
+    corners.clear();
+    found = cv::findChessboardCornersSB(gray, pattern, corners, cv::CALIB_CB_NORMALIZE_IMAGE | cv::CALIB_CB_EXHAUSTIVE);
+  }
+  if (sharp && !found) {
+    corners.clear();
+    found = cv::findChessboardCorners(gray, pattern, corners,
+                                      cv::CALIB_CB_ADAPTIVE_THRESH | cv::CALIB_CB_NORMALIZE_IMAGE);
+  }
+  if (found && detection.sharpness < options.min_sharpness) {
+    found = false;  // corners from a blurred image are biased: the pose is left out with its reason
+  }
+  if (!found || static_cast<int>(corners.size()) != board.NumCorners()) {
+    if (detection.sharpness < options.min_sharpness) {
+      detection.status = BoardStatus::kBlurred;
+      detection.reason = "the image is blurred (edge sharpness " + std::to_string(detection.sharpness) +
+                         " < " + std::to_string(options.min_sharpness) + "): refocus or hold the board still";
+    } else if (BrightBorderFraction(gray) >= options.border_fraction) {
+      detection.status = BoardStatus::kPartlyOutOfView;
+      detection.reason = "the board was not found and bright parts of the image reach its border: the board is "
+                         "probably partly out of view; move it fully into the camera's and projector's view";
+    } else {
+      detection.status = BoardStatus::kNotFound;
+      detection.reason = "no " + std::to_string(board.cols) + "x" + std::to_string(board.rows) +
+                         " chessboard found: check the board size (inner corners), lighting and focus";
+    }
+    return detection;
+  }
+  cv::cornerSubPix(gray, corners, cv::Size(options.subpixel_half_window_px, options.subpixel_half_window_px),
+                   cv::Size(-1, -1), cv::TermCriteria(cv::TermCriteria::EPS + cv::TermCriteria::COUNT, 50, 1e-4));
+  const cv::Point2f& first = corners.front();
+  const cv::Point2f& last = corners.back();
+  if (first.x + first.y > last.x + last.y) std::reverse(corners.begin(), corners.end());
+  for (const cv::Point2f& c : corners) detection.corners.emplace_back(c.x, c.y);
+  detection.status = BoardStatus::kFound;
+  return detection;
+}
+
+std::string ProjectorCornerOptions::Check() const {
+  STRIA_CHECK_OPTION_GE(half_window_px, 0.0);
+  STRIA_CHECK_OPTION_GE(min_points, 8);
+  STRIA_CHECK_OPTION_GT(max_fit_rms_px, 0.0);
+  STRIA_CHECK_OPTION_GT(ransac_threshold_px, 0.0);
+  return {};
+}
+
+std::vector<ProjectorCorner> ProjectorCorners(const CodeMap& codes, const std::vector<Eigen::Vector2d>& camera_corners,
+                                              const ProjectorCornerOptions& options) {
+  STRIA_CHECK(codes.HasU() && codes.HasV()) << "projector corners need column and row codes";
+  STRIA_CHECK(options.Check().empty()) << options.Check();
+  std::vector<ProjectorCorner> result(camera_corners.size());
+  for (size_t k = 0; k < camera_corners.size(); ++k) {
+    const Eigen::Vector2d& corner = camera_corners[k];
+    double half = options.half_window_px;
+    if (half <= 0) {
+      double nearest = 1e30;
+      for (size_t m = 0; m < camera_corners.size(); ++m) {
+        if (m != k) nearest = std::min(nearest, (camera_corners[m] - corner).norm());
+      }
+      half = 0.6 * nearest;
+    }
+    const int x0 = std::max(0, static_cast<int>(std::floor(corner.x() - half)));
+    const int x1 = std::min(codes.u.cols - 1, static_cast<int>(std::ceil(corner.x() + half)));
+    const int y0 = std::max(0, static_cast<int>(std::floor(corner.y() - half)));
+    const int y1 = std::min(codes.u.rows - 1, static_cast<int>(std::ceil(corner.y() + half)));
+    std::vector<cv::Point2d> camera, projector;
+    for (int y = y0; y <= y1; ++y) {
+      for (int x = x0; x <= x1; ++x) {
+        if (codes.label.at<uint8_t>(y, x) != static_cast<uint8_t>(CodeLabel::kValid)) continue;
+        const float u = codes.u.at<float>(y, x);
+        const float v = codes.v.at<float>(y, x);
+        if (!std::isfinite(u) || !std::isfinite(v)) continue;
+        // Relative to the corner, for conditioning.
+        camera.emplace_back(x - corner.x(), y - corner.y());
+        projector.emplace_back(u, v);
+      }
+    }
+    ProjectorCorner& out = result[k];
+    out.points = static_cast<int>(camera.size());
+    if (out.points < options.min_points) {
+      out.reason = "only " + std::to_string(out.points) + " decoded pixels around the corner (need " +
+                   std::to_string(options.min_points) + ")";
+      continue;
+    }
+    // RANSAC keeps mis-decoded pixels (dark squares near the contrast threshold, mixed pixels) out; OpenCV
+    // refits the homography to the inliers by least squares.
+    std::vector<uint8_t> inlier_mask;
+    const cv::Mat h = cv::findHomography(camera, projector, cv::RANSAC, options.ransac_threshold_px, inlier_mask,
+                                         2000, 0.999);
+    if (h.empty()) {
+      out.reason = "the local homography is degenerate";
+      continue;
+    }
+    std::vector<cv::Point2d> camera_inliers, projector_inliers;
+    for (size_t i = 0; i < camera.size(); ++i) {
+      if (inlier_mask[i]) {
+        camera_inliers.push_back(camera[i]);
+        projector_inliers.push_back(projector[i]);
+      }
+    }
+    camera.swap(camera_inliers);
+    projector.swap(projector_inliers);
+    out.points = static_cast<int>(camera.size());
+    if (out.points < options.min_points) {
+      out.reason = "only " + std::to_string(out.points) + " decoded pixels around the corner agree on a homography (need " +
+                   std::to_string(options.min_points) + ")";
+      continue;
+    }
+    const Eigen::Map<const Eigen::Matrix<double, 3, 3, Eigen::RowMajor>> homography(h.ptr<double>());
+    double sum = 0;
+    for (size_t i = 0; i < camera.size(); ++i) {
+      const Eigen::Vector3d mapped = homography * Eigen::Vector3d(camera[i].x, camera[i].y, 1);
+      sum += (mapped.head<2>() / mapped.z() - Eigen::Vector2d(projector[i].x, projector[i].y)).squaredNorm();
+    }
+    out.fit_rms_px = std::sqrt(sum / static_cast<double>(camera.size()));
+    const Eigen::Vector3d at_corner = homography * Eigen::Vector3d(0, 0, 1);
+    out.pixel = at_corner.head<2>() / at_corner.z();
+    if (out.fit_rms_px > options.max_fit_rms_px) {
+      out.reason = "the local homography fits the decoded pixels to " + std::to_string(out.fit_rms_px) +
+                   " px RMS (limit " + std::to_string(options.max_fit_rms_px) + ")";
+      continue;
+    }
+    out.valid = true;
+  }
+  return result;
+}
+
+}  // namespace stria

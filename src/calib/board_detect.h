@@ -1,0 +1,87 @@
+// Chessboard observations for calibration: the board's inner corners found with sub-pixel accuracy in a camera
+// image, and, from the decoded Gray codes around each corner, the corner's position in the projector's image.
+// Every failure is a result with a reason, never an exception: a calibration simply leaves the pose out.
+#pragma once
+
+#include <string>
+#include <vector>
+
+#include <Eigen/Core>
+#include <opencv2/core/mat.hpp>
+
+#include "decode/code_map.h"
+
+namespace stria {
+
+// A planar chessboard: inner corners per row (cols) and per column (rows), square side in mm. Board frame:
+// origin at the top-left inner corner, x along a row, y down the board, z into it; corner (i, j) at (i s, j s, 0),
+// stored row by row (i fastest), the order cv::findChessboardCorners returns.
+struct ChessboardSpec {
+  int cols = 9;
+  int rows = 7;
+  double square_mm = 20;  // mm
+
+  std::string Check() const;
+  int NumCorners() const { return cols * rows; }
+  std::vector<Eigen::Vector3d> Corners() const;
+};
+
+// Parses "9x7" (inner corners, cols x rows). Throws InputError naming `where` when malformed.
+ChessboardSpec ParseBoardSize(const std::string& text, double square_mm, const std::string& where);
+
+enum class BoardStatus { kFound, kNotFound, kPartlyOutOfView, kBlurred };
+const char* BoardStatusName(BoardStatus status);
+
+struct BoardDetectOptions {
+  int subpixel_half_window_px = 5;  // cv::cornerSubPix window half-size, camera pixels
+  // A board is "blurred" when it is not found and the image's edge sharpness (mean gradient magnitude on the
+  // strongest 1 % of edges, divided by the image's contrast) is below this (a sharp step gives about 0.5).
+  double min_sharpness = 0.08;
+  // A board is "partly out of view" when it is not found and the bright region (Otsu threshold of the image)
+  // covers at least this fraction of the image border.
+  double border_fraction = 0.05;
+
+  std::string Check() const;
+};
+
+struct BoardDetection {
+  BoardStatus status = BoardStatus::kNotFound;
+  std::string reason;                    // for the operator: "" when found
+  std::vector<Eigen::Vector2d> corners;  // camera pixels (pixel-centre convention), ChessboardSpec order
+  double sharpness = 0;                  // the measure of BoardDetectOptions::min_sharpness
+};
+
+// Finds the board in `image` (CV_8UC1 or CV_16UC1; usually the all-white frame of a Gray sequence), with
+// cv::findChessboardCornersSB (then with CALIB_CB_EXHAUSTIVE) and, when that fails, cv::findChessboardCorners;
+// refines corners with cv::cornerSubPix. A blurred image (sharpness below min_sharpness) is reported as kBlurred
+// without a search, even if a board could be found in it (its corners would be biased). Orders the corners so that the first lies in the image's upper left half (the board's
+// 180° ambiguity resolved by image position).
+BoardDetection DetectChessboard(const cv::Mat& image, const ChessboardSpec& board,
+                                const BoardDetectOptions& options = {});
+
+struct ProjectorCornerOptions {
+  // Half-size of the square window of decoded camera pixels around a corner; 0 = 0.6 of the distance to the
+  // nearest neighbouring corner (so the window spans the four squares at the corner).
+  double half_window_px = 0;
+  int min_points = 40;            // fewer decoded inlier pixels in the window: the corner is rejected
+  double ransac_threshold_px = 0.5;  // RANSAC inlier distance of a decoded pixel to the homography, projector px
+  double max_fit_rms_px = 0.5;    // a local homography fitting its inliers worse than this (projector px): rejected
+
+  std::string Check() const;
+};
+
+struct ProjectorCorner {
+  bool valid = false;
+  Eigen::Vector2d pixel = Eigen::Vector2d::Zero();  // projector pixel of the corner
+  double fit_rms_px = 0;  // RMS of the local homography's residuals (projector px, 2-D magnitudes)
+  int points = 0;         // decoded pixels used (RANSAC inliers)
+  std::string reason;     // why not valid
+};
+
+// Per camera corner, the projector position from a local homography (camera -> projector) fitted to the decoded
+// pixels (both u and v valid) in a window around it: RANSAC, then least squares on its inliers. `codes` must hold
+// u and v.
+std::vector<ProjectorCorner> ProjectorCorners(const CodeMap& codes, const std::vector<Eigen::Vector2d>& camera_corners,
+                                              const ProjectorCornerOptions& options = {});
+
+}  // namespace stria
