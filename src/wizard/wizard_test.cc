@@ -1,0 +1,227 @@
+// The wizard's steps without a terminal: exposure advice, per-pose feedback and coverage, accept / reject / redo,
+// solve against the simulated rig's true calibration, the reports and the file.
+#include "wizard/wizard.h"
+
+#include <cmath>
+#include <filesystem>
+
+#include <gtest/gtest.h>
+
+#include "capture/session.h"
+#include "util/test_util.h"
+
+namespace stria {
+namespace {
+
+TEST(Exposure, GoodClippedAndDim) {
+  cv::Mat black(100, 100, CV_8UC1, cv::Scalar(20)), white(100, 100, CV_8UC1, cv::Scalar(20));
+  white(cv::Rect(20, 20, 60, 60)).setTo(200);
+  const ExposureCheck good = CheckExposure(white, black);
+  EXPECT_TRUE(good.ok) << good.advice;
+  EXPECT_NEAR(good.contrast, 180.0 / 255, 1e-6);
+  EXPECT_NEAR(good.lit_fraction, 0.36, 1e-6);
+
+  white(cv::Rect(20, 20, 60, 30)).setTo(255);
+  const ExposureCheck clipped = CheckExposure(white, black);
+  EXPECT_FALSE(clipped.ok);
+  EXPECT_NEAR(clipped.clipped_fraction, 0.5, 1e-6);
+  EXPECT_NE(clipped.advice.find("50.0 % of the lit pixels are clipped"), std::string::npos) << clipped.advice;
+  EXPECT_NE(clipped.advice.find("lower the camera's exposure"), std::string::npos) << clipped.advice;
+
+  white(cv::Rect(20, 20, 60, 60)).setTo(45);
+  const ExposureCheck dim = CheckExposure(white, black);
+  EXPECT_FALSE(dim.ok);
+  EXPECT_NE(dim.advice.find("contrast only 9.8 %"), std::string::npos) << dim.advice;
+  EXPECT_NE(dim.advice.find("raise the exposure"), std::string::npos) << dim.advice;
+
+  const ExposureCheck dark = CheckExposure(black, black);
+  EXPECT_FALSE(dark.ok);
+  EXPECT_NE(dark.advice.find("does not reach the camera"), std::string::npos) << dark.advice;
+}
+
+TEST(Coverage, TextAndMissingRegions) {
+  CoverageGrid grid;
+  grid.cols = 6;
+  grid.rows = 3;
+  grid.width = 60;
+  grid.height = 30;
+  grid.count = {1, 2, 0, 0, 0, 0,  //
+                0, 12, 0, 0, 0, 0,  //
+                0, 0, 0, 0, 0, 3};
+  EXPECT_EQ(grid.CoveredCells(), 4);
+  EXPECT_EQ(grid.Text(), "12....\n.#....\n.....3\n");
+  const std::vector<std::string> missing = grid.MissingRegions();
+  // A region (2 x 1 cells here) is missing when fewer than half of its cells are covered.
+  EXPECT_EQ(std::count(missing.begin(), missing.end(), "top left"), 0);
+  EXPECT_EQ(std::count(missing.begin(), missing.end(), "top right"), 1);
+  EXPECT_EQ(std::count(missing.begin(), missing.end(), "bottom right"), 0);
+  EXPECT_EQ(missing.size(), 6u);
+}
+
+WizardOptions Options() {
+  WizardOptions options;
+  options.board.cols = 9;
+  options.board.rows = 7;
+  options.board.square_mm = 20;
+  options.calibration.calibrate.cross_validation = false;  // keeps the test short; the solver's tests cover it
+  return options;
+}
+
+SimPoseSourceOptions SourceOptions(int poses) {
+  SimPoseSourceOptions options;
+  options.scale = 0.5;
+  options.max_poses = poses;
+  options.seed = 21;
+  options.supersampling = 2;
+  return options;
+}
+
+// An operator session on the simulated rig: accepts, one rejected, one retaken, then solves. The calibration is
+// checked against the rig's truth: focal lengths within 0.3 %, principal points within 5 px, projector_from_camera
+// within 0.2 deg and 1 mm (8 poses of a 640x512 camera with 1 % sensor noise through the full decode path), and
+// every intrinsic within 3 reported sigmas.
+TEST(Wizard, OperatorSessionOnTheSimulatedRig) {
+  SimPoseSource source(SourceOptions(9));
+  CalibrationWizard wizard(Options(), &source);
+  PoseFeedback feedback;
+  EXPECT_THROW(wizard.Accept(), InternalError);
+  const std::string too_few = InputErrorText([&] { wizard.Solve(); });
+  EXPECT_NE(too_few.find("simulated rig: only 0 poses accepted, a calibration needs at least 3"), std::string::npos)
+      << too_few;
+  int captured = 0;
+  while (wizard.Capture(&feedback)) {
+    ++captured;
+    EXPECT_TRUE(feedback.exposure.ok) << feedback.Text();
+    ASSERT_TRUE(feedback.check.usable) << feedback.Text();
+    EXPECT_GT(feedback.camera_homography_rms_px, 0);
+    EXPECT_LT(feedback.camera_homography_rms_px, 3.0);
+    EXPECT_NE(feedback.Text().find("board found, 63 of 63 corners"), std::string::npos) << feedback.Text();
+    if (captured == 3) {
+      wizard.Reject();
+      continue;
+    }
+    if (captured == 5) {
+      const std::vector<Eigen::Vector2d> first = feedback.check.observation.camera;
+      ASSERT_TRUE(wizard.Redo(&feedback));
+      EXPECT_EQ(feedback.view, 4);
+      double moved = 0;  // the same pose, a new noise draw: corners agree to a fraction of a pixel
+      for (size_t k = 0; k < first.size(); ++k) {
+        moved = std::max(moved, (first[k] - feedback.check.observation.camera[k]).norm());
+      }
+      EXPECT_GT(moved, 0);
+      EXPECT_LT(moved, 0.3);
+    }
+    ASSERT_TRUE(wizard.Accept());
+  }
+  EXPECT_EQ(captured, 9);
+  EXPECT_EQ(wizard.Accepted(), 8);
+  EXPECT_EQ(wizard.Rejected(), 1);
+  EXPECT_GT(wizard.camera_coverage().CoveredCells(), 10);
+  EXPECT_GT(wizard.projector_coverage().CoveredCells(), 10);
+  EXPECT_NE(wizard.CoverageText().find("camera "), std::string::npos);
+
+  const CalibrationResult& result = wizard.Solve();
+  ASSERT_TRUE(result.ok) << result.failure;
+  const RigCalibration& truth = source.true_calibration();
+  const RigCalibration& c = result.calibration;
+  const std::array<double, 9> cam = c.camera.Params(), cam_true = truth.camera.Params();
+  const std::array<double, 9> proj = c.projector.Params(), proj_true = truth.projector.Params();
+  for (int i = 0; i < 4; ++i) {
+    const double tolerance = i < 2 ? 0.003 * cam_true[i] : 5.0;
+    EXPECT_NEAR(cam[i], cam_true[i], tolerance) << "camera param " << i;
+    EXPECT_NEAR(cam[i], cam_true[i], 3 * result.camera_sigma[i]) << "camera param " << i;
+    const double projector_tolerance = i < 2 ? 0.003 * proj_true[i] : 5.0;
+    EXPECT_NEAR(proj[i], proj_true[i], projector_tolerance) << "projector param " << i;
+    EXPECT_NEAR(proj[i], proj_true[i], 3 * result.projector_sigma[i]) << "projector param " << i;
+  }
+  const Eigen::Matrix3d dr = c.projector_from_camera.rotation * truth.projector_from_camera.rotation.transpose();
+  const double angle_deg = std::acos(std::min(1.0, 0.5 * (dr.trace() - 1))) * 180 / M_PI;
+  EXPECT_LT(angle_deg, 0.2);
+  EXPECT_LT((c.projector_from_camera.translation - truth.projector_from_camera.translation).norm(), 1.0);
+  std::printf("wizard sim: fx err %.3f px (sigma %.3f), cx err %.3f px, proj fx err %.3f px (sigma %.3f), "
+              "rotation %.4f deg, translation %.3f mm, stereo RMS %.3f px\n",
+              cam[0] - cam_true[0], result.camera_sigma[0], cam[2] - cam_true[2], proj[0] - proj_true[0],
+              result.projector_sigma[0], angle_deg,
+              (c.projector_from_camera.translation - truth.projector_from_camera.translation).norm(),
+              c.rms_stereo_px);
+
+  const std::string brief = wizard.BriefReport();
+  EXPECT_NE(brief.find("RMS camera"), std::string::npos) << brief;
+  EXPECT_NE(brief.find("verdict"), std::string::npos) << brief;
+  const std::string folder = MakeTestFolder();
+  wizard.WriteFullReport(folder + "/report");
+  for (const char* name : {"report.txt", "views.csv", "camera_coverage.png", "projector_coverage.png",
+                           "camera_residuals.png", "projector_residuals.png"}) {
+    EXPECT_TRUE(std::filesystem::exists(folder + "/report/" + name)) << name;
+  }
+  wizard.WriteCalibrationFile(folder + "/rig.yaml");
+  const RigCalibration read = ReadCalibration(folder + "/rig.yaml");
+  EXPECT_NEAR(read.camera.fx, c.camera.fx, 1e-6 * c.camera.fx);
+  EXPECT_TRUE(read.run.present);
+  EXPECT_EQ(read.run.views.size(), 8u);
+}
+
+// The station source records each capture as a session of its own through the real recording path (a simulated
+// station with the board scene), and the wizard checks it like any pose.
+TEST(Wizard, StationSourceRecordsEachCapture) {
+  const std::string folder = MakeTestFolder();
+  const StationConfig station = ParseStationConfig(
+      "camera:\n  kind: sim\n  device: /dev/video0\n  exposure_us: 10000\nprojector:\n  kind: sim\n"
+      "sync:\n  policy: software\n  latency_ms: 70\nsim:\n  scene: board\n  scale: 0.5\n  latency_ms: 60\n",
+      "test station");
+  StationPoseSource source(station, folder + "/poses", false);
+  CalibrationWizard wizard(Options(), &source);
+  PoseFeedback feedback;
+  ASSERT_TRUE(wizard.Capture(&feedback));
+  EXPECT_EQ(feedback.check.detection.status, BoardStatus::kFound) << feedback.Text();
+  EXPECT_TRUE(feedback.exposure.ok) << feedback.Text();
+  ASSERT_TRUE(wizard.Redo(&feedback));
+  EXPECT_EQ(feedback.view, 0);
+  EXPECT_NE(feedback.label.find("poses/capture_001"), std::string::npos) << feedback.label;
+  EXPECT_EQ(Session::Open(folder + "/poses/capture_000").Views(), (std::vector<int>{0}));
+  EXPECT_EQ(Session::Open(folder + "/poses/capture_001").Views(), (std::vector<int>{0}));
+  const std::string message = InputErrorText([&] { StationPoseSource again(station, folder + "/poses", false); });
+  EXPECT_NE(message.find("/poses: holds calibration captures already"), std::string::npos) << message;
+}
+
+TEST(Wizard, UnusablePoseCannotBeAcceptedAndSessionSourceErrors) {
+  const std::string message = InputErrorText([] { SessionPoseSource source("/nonexistent/calibration"); });
+  EXPECT_NE(message.find("/nonexistent/calibration"), std::string::npos) << message;
+
+  // A board too large for the image at the chosen size is not found: the pose stays pending with its reason.
+  class BlankSource final : public PoseSource {
+   public:
+    std::string Name() const override { return "blank source"; }
+    GrayCodeOptions Code() const override {
+      GrayCodeOptions code;
+      code.projector_width = 64;
+      code.projector_height = 48;
+      return code;
+    }
+    int CameraWidth() const override { return 80; }
+    int CameraHeight() const override { return 60; }
+    bool Next(CapturedPose* pose) override {
+      pose->label = "blank";
+      pose->frames.clear();
+      for (size_t i = 0; i < GrayCodeFrames(Code()).size(); ++i) {
+        pose->frames.emplace_back(60, 80, CV_8UC1, cv::Scalar(i == 0 ? 200 : 20));
+      }
+      return true;
+    }
+    bool Retake(CapturedPose*) override { return false; }
+  } source;
+  CalibrationWizard wizard(Options(), &source);
+  PoseFeedback feedback;
+  ASSERT_TRUE(wizard.Capture(&feedback));
+  EXPECT_FALSE(feedback.check.usable);
+  EXPECT_NE(feedback.Text().find("board NOT usable"), std::string::npos) << feedback.Text();
+  EXPECT_FALSE(wizard.Accept());
+  EXPECT_TRUE(wizard.HasPending());
+  EXPECT_FALSE(wizard.Redo(&feedback));
+  wizard.Reject();
+  EXPECT_FALSE(wizard.HasPending());
+  EXPECT_EQ(wizard.Accepted(), 0);
+}
+
+}  // namespace
+}  // namespace stria
