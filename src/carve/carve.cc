@@ -1,0 +1,541 @@
+#include "carve/carve.h"
+
+#include <algorithm>
+#include <array>
+#include <chrono>
+#include <cmath>
+#include <limits>
+#include <unordered_map>
+
+#include <opencv2/imgproc.hpp>
+
+#include "util/error.h"
+#include "util/logging.h"
+#include "util/options.h"
+
+namespace stria {
+namespace {
+
+using Clock = std::chrono::steady_clock;
+
+double SecondsSince(Clock::time_point start) {
+  return std::chrono::duration<double>(Clock::now() - start).count();
+}
+
+// Min and max of a free-depth image over power-of-two blocks: level 0 is the image, a cell of level L covers
+// 2^L x 2^L pixels. A rectangle query reads at most 2 x 2 cells of the coarsest level that needs no more, so its
+// min is at most (and its max at least) the rectangle's own: conservative for both uses.
+class MinMaxPyramid {
+ public:
+  MinMaxPyramid() = default;
+  explicit MinMaxPyramid(const cv::Mat& image) {
+    min_.push_back(image);
+    max_.push_back(image);
+    while (min_.back().cols > 1 || min_.back().rows > 1) {
+      const cv::Mat& lo = min_.back();
+      const cv::Mat& hi = max_.back();
+      const int cols = (lo.cols + 1) / 2, rows = (lo.rows + 1) / 2;
+      cv::Mat next_lo(rows, cols, CV_32FC1), next_hi(rows, cols, CV_32FC1);
+      for (int y = 0; y < rows; ++y) {
+        for (int x = 0; x < cols; ++x) {
+          float a = std::numeric_limits<float>::infinity(), b = -a;
+          for (int dy = 0; dy < 2; ++dy) {
+            for (int dx = 0; dx < 2; ++dx) {
+              const int yy = 2 * y + dy, xx = 2 * x + dx;
+              if (yy >= lo.rows || xx >= lo.cols) continue;
+              a = std::min(a, lo.at<float>(yy, xx));
+              b = std::max(b, hi.at<float>(yy, xx));
+            }
+          }
+          next_lo.at<float>(y, x) = a;
+          next_hi.at<float>(y, x) = b;
+        }
+      }
+      min_.push_back(next_lo);
+      max_.push_back(next_hi);
+    }
+  }
+
+  // Inclusive pixel rectangle inside the image.
+  void Query(int x0, int y0, int x1, int y1, float* lo, float* hi) const {
+    int level = 0;
+    while (((x1 >> level) - (x0 >> level) > 1 || (y1 >> level) - (y0 >> level) > 1) &&
+           level + 1 < static_cast<int>(min_.size())) {
+      ++level;
+    }
+    float a = std::numeric_limits<float>::infinity(), b = -a;
+    for (int y = y0 >> level; y <= (y1 >> level); ++y) {
+      for (int x = x0 >> level; x <= (x1 >> level); ++x) {
+        a = std::min(a, min_[level].at<float>(y, x));
+        b = std::max(b, max_[level].at<float>(y, x));
+      }
+    }
+    *lo = a;
+    *hi = b;
+  }
+
+  int64_t Bytes() const {
+    int64_t bytes = 0;
+    for (size_t i = 1; i < min_.size(); ++i) bytes += 2 * int64_t{4} * min_[i].cols * min_[i].rows;
+    return bytes + int64_t{4} * min_[0].cols * min_[0].rows;
+  }
+
+ private:
+  std::vector<cv::Mat> min_, max_;
+};
+
+// A camera or a projector of one view, with its free-depth image: along the device's ray through each pixel,
+// space is proven empty for device depth z < free(pixel); 0 where nothing is proven.
+struct Device {
+  LensModel lens;
+  Rigid3d device_from_turntable;
+  double max_radius2 = 0;  // squared normalised radius past which Project is not trusted (beyond the image)
+  MinMaxPyramid free;
+};
+
+enum class Verdict { kEmpty, kNothing, kUndecided };
+
+// The verdict of one device on the cube with the given corners (turntable frame).
+Verdict Judge(const Device& device, const std::array<Eigen::Vector3d, 8>& corners) {
+  double z_min = std::numeric_limits<double>::infinity(), z_max = -z_min;
+  double u_min = z_min, u_max = -z_min, v_min = z_min, v_max = -z_min;
+  for (const Eigen::Vector3d& corner : corners) {
+    const Eigen::Vector3d p = device.device_from_turntable * corner;
+    if (!(p.z() > 1e-3)) return Verdict::kUndecided;
+    const double x = p.x() / p.z(), y = p.y() / p.z();
+    if (x * x + y * y > device.max_radius2) return Verdict::kUndecided;
+    Eigen::Vector2d pixel;
+    device.lens.Project(p, &pixel);
+    z_min = std::min(z_min, p.z());
+    z_max = std::max(z_max, p.z());
+    u_min = std::min(u_min, pixel.x());
+    u_max = std::max(u_max, pixel.x());
+    v_min = std::min(v_min, pixel.y());
+    v_max = std::max(v_max, pixel.y());
+  }
+  // Pixel i covers [i - 0.5, i + 0.5).
+  const int x0 = static_cast<int>(std::floor(u_min + 0.5)), x1 = static_cast<int>(std::floor(u_max + 0.5));
+  const int y0 = static_cast<int>(std::floor(v_min + 0.5)), y1 = static_cast<int>(std::floor(v_max + 0.5));
+  const int w = device.lens.width, h = device.lens.height;
+  const bool inside = x0 >= 0 && y0 >= 0 && x1 < w && y1 < h;
+  const int cx0 = std::max(x0, 0), cy0 = std::max(y0, 0), cx1 = std::min(x1, w - 1), cy1 = std::min(y1, h - 1);
+  if (cx0 > cx1 || cy0 > cy1) return Verdict::kNothing;
+  float lo = 0, hi = 0;
+  device.free.Query(cx0, cy0, cx1, cy1, &lo, &hi);
+  if (inside && z_max < static_cast<double>(lo)) return Verdict::kEmpty;
+  if (static_cast<double>(hi) <= z_min) return Verdict::kNothing;
+  return Verdict::kUndecided;
+}
+
+// Largest squared normalised radius of the image's border (undistorted), with a margin.
+double MaxRadius2(const LensModel& lens) {
+  double r2 = 0;
+  const int steps = 16;
+  for (int i = 0; i <= steps; ++i) {
+    const double s = static_cast<double>(i) / steps;
+    for (const Eigen::Vector2d& pixel :
+         {Eigen::Vector2d(s * (lens.width - 1), 0), Eigen::Vector2d(s * (lens.width - 1), lens.height - 1),
+          Eigen::Vector2d(0, s * (lens.height - 1)), Eigen::Vector2d(lens.width - 1, s * (lens.height - 1))}) {
+      Eigen::Vector3d ray;
+      if (lens.Unproject(pixel, &ray)) r2 = std::max(r2, ray.x() * ray.x() + ray.y() * ray.y());
+    }
+  }
+  return 1.5 * 1.5 * r2;
+}
+
+cv::Mat Erode(const cv::Mat& free, int radius) {
+  if (radius <= 0) return free;
+  cv::Mat eroded;
+  cv::erode(free, eroded, cv::getStructuringElement(cv::MORPH_RECT, cv::Size(2 * radius + 1, 2 * radius + 1)));
+  return eroded;
+}
+
+// The devices of every view with decoded pixels.
+std::vector<Device> BuildDevices(const RigCalibration& rig, const std::vector<CarveView>& views,
+                                 const CarveOptions& options, CarveStats* stats) {
+  ThrowIfInvalid(options, "CarveOptions");
+  if (views.empty()) {
+    ThrowInputError("carve", "there are no views to carve from", "Give the reconstructed views of a session");
+  }
+  const LensModel& camera = rig.camera;
+  const LensModel& projector = rig.projector;
+  // Undistorted camera rays (x, y, 1), one table for every view.
+  cv::Mat rays(camera.height, camera.width, CV_64FC2, cv::Scalar::all(std::numeric_limits<double>::quiet_NaN()));
+#pragma omp parallel for schedule(static)
+  for (int y = 0; y < camera.height; ++y) {
+    for (int x = 0; x < camera.width; ++x) {
+      Eigen::Vector3d ray;
+      if (camera.Unproject(Eigen::Vector2d(x, y), &ray)) rays.at<cv::Vec2d>(y, x) = cv::Vec2d(ray.x(), ray.y());
+    }
+  }
+  const double camera_radius2 = MaxRadius2(camera);
+  const double projector_radius2 = MaxRadius2(projector);
+  const float margin = static_cast<float>(options.margin_mm);
+  std::vector<Device> devices;
+  int64_t decoded_total = 0;
+  for (const CarveView& view : views) {
+    const std::string name = "view " + std::to_string(view.view);
+    if (view.depth.type() != CV_32FC1 || view.depth.cols != camera.width || view.depth.rows != camera.height) {
+      ThrowInputError(name, "its depth map is not a " + std::to_string(camera.width) + "x" +
+                                std::to_string(camera.height) + " float image (the calibration's camera)",
+                      "Reconstruct the view with the session's calibration");
+    }
+    cv::Mat camera_free(camera.height, camera.width, CV_32FC1, cv::Scalar(0));
+    cv::Mat projector_free(projector.height, projector.width, CV_32FC1,
+                           cv::Scalar(std::numeric_limits<float>::infinity()));
+    int64_t decoded = 0;
+    for (int y = 0; y < camera.height; ++y) {
+      for (int x = 0; x < camera.width; ++x) {
+        const float z = view.depth.at<float>(y, x);
+        if (!std::isfinite(z) || !(z > 0)) continue;
+        ++decoded;
+        camera_free.at<float>(y, x) = std::max(0.0f, z - margin);
+        if (!options.use_projector) continue;
+        const cv::Vec2d ray = rays.at<cv::Vec2d>(y, x);
+        if (!std::isfinite(ray[0])) continue;
+        const Eigen::Vector3d point = static_cast<double>(z) * Eigen::Vector3d(ray[0], ray[1], 1);
+        const Eigen::Vector3d in_projector = rig.projector_from_camera * point;
+        Eigen::Vector2d q;
+        if (!projector.Project(in_projector, &q)) continue;
+        const int qx = static_cast<int>(std::floor(q.x() + 0.5)), qy = static_cast<int>(std::floor(q.y() + 0.5));
+        if (qx < 0 || qy < 0 || qx >= projector.width || qy >= projector.height) continue;
+        float& cell = projector_free.at<float>(qy, qx);
+        cell = std::min(cell, std::max(0.0f, static_cast<float>(in_projector.z()) - margin));
+      }
+    }
+    if (decoded == 0) {
+      STRIA_LOG(Warning) << name << ": no decoded pixels; it proves nothing and is left out of the carve";
+      continue;
+    }
+    decoded_total += decoded;
+    projector_free.setTo(0, projector_free == std::numeric_limits<float>::infinity());
+    Device cam;
+    cam.lens = camera;
+    cam.device_from_turntable = view.camera_from_turntable;
+    cam.max_radius2 = camera_radius2;
+    cam.free = MinMaxPyramid(Erode(camera_free, options.dilate_px));
+    devices.push_back(std::move(cam));
+    if (options.use_projector) {
+      Device proj;
+      proj.lens = projector;
+      proj.device_from_turntable = rig.projector_from_camera * view.camera_from_turntable;
+      proj.max_radius2 = projector_radius2;
+      proj.free = MinMaxPyramid(Erode(projector_free, options.dilate_px));
+      devices.push_back(std::move(proj));
+    }
+  }
+  if (devices.empty()) {
+    ThrowInputError("carve", "none of the " + std::to_string(views.size()) + " views has a decoded pixel",
+                    "Check the exposure and the decode thresholds of the reconstructions");
+  }
+  if (stats) {
+    stats->views = static_cast<int>(views.size());
+    stats->decoded_pixels = decoded_total;
+    stats->memory_bytes = 0;
+    for (const Device& device : devices) stats->memory_bytes += device.free.Bytes();
+  }
+  return devices;
+}
+
+std::array<Eigen::Vector3d, 8> Corners(const VoxelGrid& grid, const Eigen::Vector3i& first, int size) {
+  std::array<Eigen::Vector3d, 8> corners;
+  for (int c = 0; c < 8; ++c) {
+    corners[static_cast<size_t>(c)] =
+        grid.Corner(first.x() + ((c & 1) ? size : 0), first.y() + ((c >> 1 & 1) ? size : 0),
+                    first.z() + ((c >> 2 & 1) ? size : 0));
+  }
+  return corners;
+}
+
+// The verdict of the devices `active` (indices into `devices`): kEmpty when one proves the cube empty, kNothing
+// when none can carve any of it. `undecided` (may be null) receives the devices that might carve part of it: a
+// device with nothing to carve in a cube has nothing in its sub-cubes either, so the octree drops it there.
+Verdict JudgeAll(const std::vector<Device>& devices, const std::vector<int>& active,
+                 const std::array<Eigen::Vector3d, 8>& corners, std::vector<int>* undecided) {
+  if (undecided) undecided->clear();
+  bool nothing = true;
+  for (const int d : active) {
+    const Verdict verdict = Judge(devices[static_cast<size_t>(d)], corners);
+    if (verdict == Verdict::kEmpty) return Verdict::kEmpty;
+    if (verdict != Verdict::kNothing) {
+      nothing = false;
+      if (undecided) undecided->push_back(d);
+    }
+  }
+  return nothing ? Verdict::kNothing : Verdict::kUndecided;
+}
+
+std::vector<int> AllDevices(const std::vector<Device>& devices) {
+  std::vector<int> all(devices.size());
+  for (size_t d = 0; d < devices.size(); ++d) all[d] = static_cast<int>(d);
+  return all;
+}
+
+int OctreeDepth(const VoxelGrid& grid) {
+  int depth = 0;
+  while ((1 << depth) < grid.cells.maxCoeff()) ++depth;
+  return depth;
+}
+
+// Builds the subtree of the cube at `first` (finest voxels) with 2^level voxels a side into `nodes`, its root at
+// nodes[index] (already allocated).
+void BuildNode(const VoxelGrid& grid, const std::vector<Device>& devices, const std::vector<int>& active,
+               const Eigen::Vector3i& first, int level, size_t index, std::vector<CarveOctree::Node>* nodes) {
+  if ((first.array() >= grid.cells.array()).any()) {
+    (*nodes)[index].state = VoxelState::kEmpty;  // outside the working box
+    return;
+  }
+  const int size = 1 << level;
+  std::vector<int> undecided;
+  const Verdict verdict = JudgeAll(devices, active, Corners(grid, first, size), &undecided);
+  if (verdict == Verdict::kEmpty || verdict == Verdict::kNothing || level == 0) {
+    (*nodes)[index].state = verdict == Verdict::kEmpty ? VoxelState::kEmpty : VoxelState::kUnknown;
+    return;
+  }
+  const size_t children = nodes->size();
+  nodes->resize(children + 8);
+  const int half = size / 2;
+  for (int c = 0; c < 8; ++c) {
+    const Eigen::Vector3i child = first + half * Eigen::Vector3i(c & 1, c >> 1 & 1, c >> 2 & 1);
+    BuildNode(grid, devices, undecided, child, level - 1, children + static_cast<size_t>(c), nodes);
+  }
+  // Eight leaves of one state merge into one leaf.
+  bool same = true;
+  for (int c = 0; c < 8; ++c) {
+    const CarveOctree::Node& node = (*nodes)[children + static_cast<size_t>(c)];
+    same = same && node.first_child == 0 && node.state == (*nodes)[children].state;
+  }
+  if (same && nodes->size() == children + 8) {
+    (*nodes)[index].state = (*nodes)[children].state;
+    nodes->resize(children);
+    return;
+  }
+  (*nodes)[index].first_child = static_cast<uint32_t>(children);
+}
+
+}  // namespace
+
+std::string CarveOptions::Check() const {
+  STRIA_CHECK_OPTION(box_min_mm.allFinite() && box_max_mm.allFinite(), "the working box is not finite");
+  STRIA_CHECK_OPTION((box_max_mm.array() > box_min_mm.array()).all(),
+                     "box_max_mm must exceed box_min_mm on every axis");
+  STRIA_CHECK_OPTION_GT(voxel_mm, 0.0);
+  STRIA_CHECK_OPTION_GE(max_depth, 1);
+  STRIA_CHECK_OPTION_LE(max_depth, 16);
+  STRIA_CHECK_OPTION_GE(margin_mm, 0.0);
+  STRIA_CHECK_OPTION_GE(dilate_px, 0);
+  const double cells = ((box_max_mm - box_min_mm) / voxel_mm).maxCoeff();
+  STRIA_CHECK_OPTION(cells <= std::ldexp(1.0, max_depth),
+                     "the box spans " + std::to_string(static_cast<int64_t>(std::ceil(cells))) +
+                         " voxels on an axis, more than 2^max_depth = " + std::to_string(1 << max_depth) +
+                         "; use larger voxels, a smaller box or a larger max_depth");
+  return "";
+}
+
+bool VoxelGrid::Locate(const Eigen::Vector3d& point, Eigen::Vector3i* voxel) const {
+  const Eigen::Vector3d cell = (point - origin_mm) / voxel_mm;
+  for (int a = 0; a < 3; ++a) {
+    if (!(cell[a] >= 0 && cell[a] < cells[a])) return false;
+    (*voxel)[a] = std::min(static_cast<int>(cell[a]), cells[a] - 1);
+  }
+  return true;
+}
+
+VoxelGrid MakeVoxelGrid(const CarveOptions& options) {
+  VoxelGrid grid;
+  grid.origin_mm = options.box_min_mm;
+  grid.voxel_mm = options.voxel_mm;
+  for (int a = 0; a < 3; ++a) {
+    grid.cells[a] = std::max(1, static_cast<int>(std::ceil(
+                                    (options.box_max_mm[a] - options.box_min_mm[a]) / options.voxel_mm - 1e-9)));
+  }
+  return grid;
+}
+
+VoxelState CarveOctree::StateAt(int i, int j, int k) const {
+  if (i < 0 || j < 0 || k < 0 || i >= grid_.cells.x() || j >= grid_.cells.y() || k >= grid_.cells.z()) {
+    return VoxelState::kEmpty;
+  }
+  size_t index = 0;
+  for (int level = depth_ - 1; nodes_[index].first_child != 0; --level) {
+    const int c = (i >> level & 1) | (j >> level & 1) << 1 | (k >> level & 1) << 2;
+    index = nodes_[index].first_child + static_cast<size_t>(c);
+  }
+  return nodes_[index].state;
+}
+
+VoxelState CarveOctree::StateAt(const Eigen::Vector3d& point) const {
+  Eigen::Vector3i voxel;
+  if (!grid_.Locate(point, &voxel)) return VoxelState::kEmpty;
+  return StateAt(voxel.x(), voxel.y(), voxel.z());
+}
+
+std::vector<VoxelState> CarveOctree::ToDense() const {
+  std::vector<VoxelState> states(static_cast<size_t>(grid_.NumVoxels()), VoxelState::kEmpty);
+  // Fill leaf by leaf (a leaf's cube clipped to the grid).
+  struct Item {
+    size_t index;
+    Eigen::Vector3i first;
+    int level;
+  };
+  std::vector<Item> stack{{0, Eigen::Vector3i::Zero(), depth_}};
+  while (!stack.empty()) {
+    const Item item = stack.back();
+    stack.pop_back();
+    const Node& node = nodes_[item.index];
+    if (node.first_child != 0) {
+      const int half = 1 << (item.level - 1);
+      for (int c = 0; c < 8; ++c) {
+        stack.push_back({node.first_child + static_cast<size_t>(c),
+                         item.first + half * Eigen::Vector3i(c & 1, c >> 1 & 1, c >> 2 & 1), item.level - 1});
+      }
+      continue;
+    }
+    if (node.state == VoxelState::kEmpty) continue;
+    const int size = 1 << item.level;
+    for (int k = item.first.z(); k < std::min(item.first.z() + size, grid_.cells.z()); ++k) {
+      for (int j = item.first.y(); j < std::min(item.first.y() + size, grid_.cells.y()); ++j) {
+        for (int i = item.first.x(); i < std::min(item.first.x() + size, grid_.cells.x()); ++i) {
+          states[static_cast<size_t>(grid_.Index(i, j, k))] = node.state;
+        }
+      }
+    }
+  }
+  return states;
+}
+
+CarveOctree CarveWithOctree(const RigCalibration& rig, const std::vector<CarveView>& views,
+                            const CarveOptions& options, CarveStats* stats) {
+  const Clock::time_point start = Clock::now();
+  CarveStats local;
+  const std::vector<Device> devices = BuildDevices(rig, views, options, &local);
+  local.seconds_evidence = SecondsSince(start);
+  const Clock::time_point carve_start = Clock::now();
+  const VoxelGrid grid = MakeVoxelGrid(options);
+  const int depth = OctreeDepth(grid);
+
+  // The root's eight subtrees are built in parallel, each into its own array, then joined.
+  std::vector<CarveOctree::Node> nodes(1);
+  std::vector<int> undecided;
+  const Verdict root = JudgeAll(devices, AllDevices(devices), Corners(grid, Eigen::Vector3i::Zero(), 1 << depth),
+                                &undecided);
+  if (root != Verdict::kUndecided || depth == 0) {
+    nodes[0].state = root == Verdict::kEmpty ? VoxelState::kEmpty : VoxelState::kUnknown;
+  } else {
+    std::array<std::vector<CarveOctree::Node>, 8> subtrees;
+    const int half = 1 << (depth - 1);
+#pragma omp parallel for schedule(dynamic, 1)
+    for (int c = 0; c < 8; ++c) {
+      std::vector<CarveOctree::Node>& subtree = subtrees[static_cast<size_t>(c)];
+      subtree.resize(1);
+      BuildNode(grid, devices, undecided, half * Eigen::Vector3i(c & 1, c >> 1 & 1, c >> 2 & 1), depth - 1, 0,
+                &subtree);
+    }
+    bool same = true;
+    for (const auto& subtree : subtrees) {
+      same = same && subtree.size() == 1 && subtree[0].state == subtrees[0][0].state;
+    }
+    if (same) {
+      nodes[0].state = subtrees[0][0].state;
+    } else {
+      nodes.resize(9);
+      nodes[0].first_child = 1;
+      for (size_t c = 0; c < 8; ++c) {
+        const std::vector<CarveOctree::Node>& subtree = subtrees[c];
+        const size_t base = nodes.size();  // local index m >= 1 goes to base + m - 1
+        const auto remap = [base](CarveOctree::Node node) {
+          if (node.first_child != 0) node.first_child = static_cast<uint32_t>(base + node.first_child - 1);
+          return node;
+        };
+        nodes[1 + c] = remap(subtree[0]);
+        for (size_t m = 1; m < subtree.size(); ++m) nodes.push_back(remap(subtree[m]));
+      }
+    }
+  }
+  CarveOctree octree(grid, depth, std::move(nodes));
+  local.seconds_carve = SecondsSince(carve_start);
+  local.nodes = static_cast<int64_t>(octree.nodes().size());
+  for (const CarveOctree::Node& node : octree.nodes()) local.leaves += node.first_child == 0 ? 1 : 0;
+  const std::vector<VoxelState> dense = octree.ToDense();
+  local.unknown_voxels = std::count(dense.begin(), dense.end(), VoxelState::kUnknown);
+  local.unknown_volume_mm3 = static_cast<double>(local.unknown_voxels) * std::pow(grid.voxel_mm, 3);
+  local.memory_bytes += static_cast<int64_t>(octree.nodes().size() * sizeof(CarveOctree::Node));
+  if (stats) *stats = local;
+  return octree;
+}
+
+std::vector<VoxelState> CarveDense(const RigCalibration& rig, const std::vector<CarveView>& views,
+                                   const CarveOptions& options, CarveStats* stats) {
+  const Clock::time_point start = Clock::now();
+  CarveStats local;
+  const std::vector<Device> devices = BuildDevices(rig, views, options, &local);
+  local.seconds_evidence = SecondsSince(start);
+  const Clock::time_point carve_start = Clock::now();
+  const VoxelGrid grid = MakeVoxelGrid(options);
+  std::vector<VoxelState> states(static_cast<size_t>(grid.NumVoxels()), VoxelState::kUnknown);
+  const std::vector<int> all = AllDevices(devices);
+#pragma omp parallel for schedule(dynamic, 1)
+  for (int k = 0; k < grid.cells.z(); ++k) {
+    for (int j = 0; j < grid.cells.y(); ++j) {
+      for (int i = 0; i < grid.cells.x(); ++i) {
+        if (JudgeAll(devices, all, Corners(grid, Eigen::Vector3i(i, j, k), 1), nullptr) == Verdict::kEmpty) {
+          states[static_cast<size_t>(grid.Index(i, j, k))] = VoxelState::kEmpty;
+        }
+      }
+    }
+  }
+  local.seconds_carve = SecondsSince(carve_start);
+  local.nodes = grid.NumVoxels();
+  local.unknown_voxels = std::count(states.begin(), states.end(), VoxelState::kUnknown);
+  local.unknown_volume_mm3 = static_cast<double>(local.unknown_voxels) * std::pow(grid.voxel_mm, 3);
+  local.memory_bytes += static_cast<int64_t>(states.size() * sizeof(VoxelState));
+  if (stats) *stats = local;
+  return states;
+}
+
+TriangleMesh CarveSurface(const VoxelGrid& grid, const std::vector<VoxelState>& states) {
+  STRIA_CHECK_EQ(static_cast<int64_t>(states.size()), grid.NumVoxels());
+  const auto unknown = [&](int i, int j, int k) {
+    if (i < 0 || j < 0 || k < 0 || i >= grid.cells.x() || j >= grid.cells.y() || k >= grid.cells.z()) return false;
+    return states[static_cast<size_t>(grid.Index(i, j, k))] == VoxelState::kUnknown;
+  };
+  TriangleMesh mesh;
+  std::unordered_map<int64_t, int> vertex_of_corner;
+  const int64_t nx = grid.cells.x() + 1, ny = grid.cells.y() + 1;
+  const auto vertex = [&](int i, int j, int k) {
+    const int64_t key = (int64_t{k} * ny + j) * nx + i;
+    const auto [it, inserted] = vertex_of_corner.emplace(key, static_cast<int>(mesh.vertices.size()));
+    if (inserted) mesh.vertices.push_back(grid.Corner(i, j, k));
+    return it->second;
+  };
+  for (int k = 0; k < grid.cells.z(); ++k) {
+    for (int j = 0; j < grid.cells.y(); ++j) {
+      for (int i = 0; i < grid.cells.x(); ++i) {
+        if (!unknown(i, j, k)) continue;
+        for (int axis = 0; axis < 3; ++axis) {
+          for (const int side : {0, 1}) {
+            Eigen::Vector3i neighbour(i, j, k);
+            neighbour[axis] += side ? 1 : -1;
+            if (unknown(neighbour.x(), neighbour.y(), neighbour.z())) continue;
+            // The face's four corners, counter-clockwise seen from outside (along +axis for side 1).
+            const int a1 = (axis + 1) % 3, a2 = (axis + 2) % 3;
+            std::array<int, 4> quad;
+            for (int q = 0; q < 4; ++q) {
+              Eigen::Vector3i corner(i, j, k);
+              corner[axis] += side;
+              const int s1 = (q == 1 || q == 2) ? 1 : 0, s2 = (q >= 2) ? 1 : 0;
+              corner[side ? a1 : a2] += s1;
+              corner[side ? a2 : a1] += s2;
+              quad[static_cast<size_t>(q)] = vertex(corner.x(), corner.y(), corner.z());
+            }
+            mesh.faces.emplace_back(quad[0], quad[1], quad[2]);
+            mesh.faces.emplace_back(quad[0], quad[2], quad[3]);
+          }
+        }
+      }
+    }
+  }
+  return mesh;
+}
+
+}  // namespace stria

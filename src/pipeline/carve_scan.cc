@@ -1,0 +1,209 @@
+#include "pipeline/carve_scan.h"
+
+#include <chrono>
+#include <cmath>
+#include <cstdio>
+#include <filesystem>
+#include <sstream>
+
+#include "capture/session.h"
+#include "geometry/calibration.h"
+#include "geometry/turntable.h"
+#include "sim/ground_truth.h"
+#include "util/error.h"
+#include "util/file_util.h"
+#include "util/image_io.h"
+#include "util/json_writer.h"
+#include "util/logging.h"
+#include "util/options.h"
+
+namespace stria {
+namespace {
+
+namespace fs = std::filesystem;
+
+bool IsFile(const fs::path& path) {
+  std::error_code error;
+  return fs::is_regular_file(path, error);
+}
+
+void WriteCarveReport(const std::string& path, const CarveScanSummary& s) {
+  JsonWriter json;
+  json.BeginObject();
+  json.Add("session", s.session).Add("reconstruction", s.reconstruction);
+  json.BeginArray("views");
+  for (const int v : s.views) json.AddElement(v);
+  json.EndArray();
+  json.BeginArray("views_without_points");
+  for (const int v : s.views_without_points) json.AddElement(v);
+  json.EndArray();
+  json.BeginObject("box_min_mm").Add("x", s.carve.box_min_mm.x()).Add("y", s.carve.box_min_mm.y());
+  json.Add("z", s.carve.box_min_mm.z()).EndObject();
+  json.BeginObject("box_max_mm").Add("x", s.carve.box_max_mm.x()).Add("y", s.carve.box_max_mm.y());
+  json.Add("z", s.carve.box_max_mm.z()).EndObject();
+  json.Add("voxel_mm", s.carve.voxel_mm).Add("margin_mm", s.carve.margin_mm).Add("dilate_px", s.carve.dilate_px);
+  json.Add("use_projector", s.carve.use_projector);
+  json.Add("decoded_pixels", s.stats.decoded_pixels);
+  json.Add("octree_nodes", s.stats.nodes).Add("octree_leaves", s.stats.leaves);
+  json.Add("carve_voxels", s.stats.unknown_voxels).Add("carve_volume_mm3", s.stats.unknown_volume_mm3);
+  json.Add("memory_bytes", s.stats.memory_bytes);
+  json.Add("surface_triangles", s.surface_triangles);
+  if (s.has_truth) {
+    json.BeginObject("truth");
+    json.Add("surface_samples", s.metrics.truth_samples).Add("samples_outside", s.metrics.samples_outside);
+    json.Add("containment", s.metrics.containment).Add("iou", s.metrics.iou);
+    json.Add("solid_volume_mm3", s.metrics.solid_volume_mm3);
+    json.EndObject();
+  }
+  json.BeginObject("seconds");
+  json.Add("evidence", s.stats.seconds_evidence).Add("carve", s.stats.seconds_carve).Add("total", s.seconds_total);
+  json.EndObject();
+  json.EndObject();
+  WriteFileAtomic(path, json.str());
+}
+
+}  // namespace
+
+std::string CarveScanOptions::Check() const {
+  if (!auto_box) {
+    const std::string violation = carve.Check();
+    if (!violation.empty()) return violation;
+  }
+  STRIA_CHECK_OPTION_GT(box_radius_mm, 0.0);
+  STRIA_CHECK_OPTION_GT(box_height_mm, 0.0);
+  STRIA_CHECK_OPTION_GT(sample_spacing_mm, 0.0);
+  return "";
+}
+
+std::string CarveScanSummary::BriefReport() const {
+  std::ostringstream out;
+  char line[256];
+  std::snprintf(line, sizeof(line), "carve of %zu views at %.2f mm voxels: %lld voxels (%.1f cm3), %lld octree nodes",
+                views.size(), carve.voxel_mm, static_cast<long long>(stats.unknown_voxels),
+                stats.unknown_volume_mm3 / 1000, static_cast<long long>(stats.nodes));
+  out << line;
+  if (!views_without_points.empty()) out << "\n  " << views_without_points.size() << " views had no points";
+  if (has_truth) {
+    std::snprintf(line, sizeof(line),
+                  "\n  against truth: containment %.4f %% (%lld of %lld surface samples outside), IoU %.4f",
+                  100 * metrics.containment, static_cast<long long>(metrics.samples_outside),
+                  static_cast<long long>(metrics.truth_samples), metrics.iou);
+    out << line;
+  }
+  std::snprintf(line, sizeof(line),
+                "\n  %.2f s (evidence %.2f s, octree %.2f s); written to %s: carve.ply, report.json",
+                seconds_total, stats.seconds_evidence, stats.seconds_carve, out_folder.c_str());
+  out << line;
+  return out.str();
+}
+
+CarveScanSummary CarveScan(const std::string& path, const std::string& out_folder, const CarveScanOptions& options) {
+  ThrowIfInvalid(options, "CarveScanOptions");
+  const auto start = std::chrono::steady_clock::now();
+  CarveScanSummary summary;
+  summary.out_folder = out_folder;
+  // Resolve the session and the reconstruction folder.
+  fs::path session_folder = path, reconstruction = options.reconstruction;
+  if (!IsFile(fs::path(path) / kManifestName)) {
+    if (IsFile(fs::path(path).parent_path() / kManifestName)) {
+      session_folder = fs::path(path).parent_path();
+      if (reconstruction.empty()) reconstruction = path;
+    } else {
+      ThrowInputError(path, "is neither a session (no session.yaml) nor a reconstruction inside one",
+                      "Give the session folder or its reconstruction folder");
+    }
+  }
+  if (reconstruction.empty()) reconstruction = session_folder / "reconstruction";
+  summary.session = session_folder.string();
+  summary.reconstruction = reconstruction.string();
+
+  LogHeading("carve");
+  const Session session = Session::Open(session_folder.string());
+  const SessionManifest& manifest = session.manifest();
+  if (!manifest.turntable.known) {
+    ThrowInputError((session_folder / kManifestName).string(),
+                    "has no turntable axis, so the poses of its views are unknown",
+                    "Record on a calibrated turntable (stria simulate --views N does), or add the turntable key "
+                    "(docs/session-format.md)");
+  }
+  const TurntableAxis axis{Eigen::Vector3d(manifest.turntable.point_mm), Eigen::Vector3d(manifest.turntable.axis)};
+  ReconstructOptions reconstruct = options.reconstruct;
+  if (manifest.calibration.empty() && reconstruct.calibration_path.empty()) {
+    ThrowInputError(session_folder.string(), "the session records no calibration",
+                    "Record the rig's calibration with the session");
+  }
+  const RigCalibration rig = ReadCalibration(
+      reconstruct.calibration_path.empty() ? (session_folder / manifest.calibration).string()
+                                           : reconstruct.calibration_path);
+
+  CarveOptions carve = options.carve;
+  if (options.auto_box) {
+    const double bottom = manifest.turntable.has_plate ? manifest.turntable.plate_z_mm : -options.box_height_mm / 2;
+    carve.box_min_mm = Eigen::Vector3d(-options.box_radius_mm, -options.box_radius_mm, bottom);
+    carve.box_max_mm = Eigen::Vector3d(options.box_radius_mm, options.box_radius_mm, bottom + options.box_height_mm);
+  }
+  summary.carve = carve;
+  ThrowIfInvalid(carve, "CarveOptions");
+
+  std::vector<CarveView> views;
+  for (const int k : session.Views()) {
+    double angle = 0;
+    for (const FrameRecord& frame : manifest.frames) {
+      if (frame.view == k) {
+        angle = frame.turntable_deg;
+        break;
+      }
+    }
+    const fs::path view_folder = reconstruction / ("view_" + std::to_string(k));
+    const fs::path depth_path = view_folder / "depth.tiff";
+    if (!IsFile(depth_path)) {
+      STRIA_LOG(Info) << "view " << k << " has no reconstruction in " << view_folder.string() << "; reconstructing";
+      reconstruct.view = k;
+      Reconstruct(session_folder.string(), view_folder.string(), reconstruct);
+    }
+    CarveView view;
+    view.view = k;
+    view.camera_from_turntable = CameraFromTurntable(axis, angle);
+    view.depth = ReadImage(depth_path.string());
+    if (view.depth.type() != CV_32FC1) {
+      ThrowInputError(depth_path.string(), "is not a float32 depth map", "Reconstruct the view again");
+    }
+    int decoded = 0;
+    for (int y = 0; y < view.depth.rows; ++y) {
+      for (int x = 0; x < view.depth.cols; ++x) decoded += std::isfinite(view.depth.at<float>(y, x)) ? 1 : 0;
+    }
+    (decoded > 0 ? summary.views : summary.views_without_points).push_back(k);
+    views.push_back(std::move(view));
+  }
+
+  const CarveOctree octree = CarveWithOctree(rig, views, carve, &summary.stats);
+  const std::vector<VoxelState> states = octree.ToDense();
+  MakeDirectories(out_folder);
+  const TriangleMesh surface = CarveSurface(octree.grid(), states);
+  summary.surface_triangles = static_cast<int64_t>(surface.faces.size());
+  if (!surface.faces.empty()) WriteMeshPly((fs::path(out_folder) / "carve.ply").string(), surface);
+
+  const fs::path object = session_folder / manifest.ground_truth / "object.ply";
+  if (options.evaluate && !manifest.ground_truth.empty() && IsFile(object)) {
+    LogHeading("evaluate carve");
+    const TriangleMesh truth = ReadMesh(object.string());
+    summary.metrics = EvaluateCarve(octree.grid(), states, SampleSurface(truth, options.sample_spacing_mm),
+                                    SolidVoxels(octree.grid(), truth));
+    summary.has_truth = true;
+    if (summary.metrics.samples_outside > 0 && !surface.faces.empty()) {
+      STRIA_LOG(Warning) << "the carve lost " << summary.metrics.samples_outside << " of "
+                         << summary.metrics.truth_samples
+                         << " true surface samples: raise margin_mm or dilate_px, or check the poses";
+    }
+  }
+  summary.seconds_total = std::chrono::duration<double>(std::chrono::steady_clock::now() - start).count();
+  WriteCarveReport((fs::path(out_folder) / "report.json").string(), summary);
+  if (surface.faces.empty()) {
+    ThrowInputError(out_folder, "the carve is empty: every voxel of the working box was proven empty",
+                    "Check that the box (--box-radius, --box-height) holds the object and that the turntable axis "
+                    "is right; report.json has the figures");
+  }
+  return summary;
+}
+
+}  // namespace stria

@@ -1,0 +1,129 @@
+#include "sim/turntable.h"
+
+#include <algorithm>
+#include <charconv>
+#include <cmath>
+#include <limits>
+#include <sstream>
+
+#include "capture/session.h"
+#include "sim/scenes.h"
+#include "util/error.h"
+#include "util/file_util.h"
+#include "util/logging.h"
+#include "util/options.h"
+
+namespace stria {
+namespace {
+
+std::string Number(double value) {
+  char buffer[32];
+  const auto result = std::to_chars(buffer, buffer + sizeof(buffer), value);
+  return std::string(buffer, result.ptr);
+}
+
+std::string PoseYaml(const Rigid3d& camera_from_turntable, double angle_deg) {
+  std::ostringstream out;
+  out << "# camera_from_turntable: X_camera = rotation X_turntable + translation (mm)\n";
+  out << "angle_deg: " << Number(angle_deg) << "\nrotation: [";
+  for (int r = 0; r < 3; ++r) {
+    for (int c = 0; c < 3; ++c) out << (r + c > 0 ? ", " : "") << Number(camera_from_turntable.rotation(r, c));
+  }
+  out << "]\ntranslation: [";
+  for (int i = 0; i < 3; ++i) out << (i > 0 ? ", " : "") << Number(camera_from_turntable.translation[i]);
+  out << "]\n";
+  return out.str();
+}
+
+}  // namespace
+
+std::string TurntableSimOptions::Check() const {
+  STRIA_CHECK_OPTION_GE(views, 1);
+  STRIA_CHECK_OPTION(std::isfinite(first_deg), "first_deg is not finite");
+  return "";
+}
+
+TurntableAxis SceneTurntableAxis(const SimSceneOptions& scene) {
+  return TurntableAxis{scene.turntable_point_mm, scene.turntable_axis};
+}
+
+TriangleMesh TurntableObjectMesh(const SimSceneOptions& scene) {
+  SimSceneOptions object = scene;
+  object.turntable = false;
+  object.backdrop = false;
+  TriangleMesh mesh = BuildScene(object).Tessellate();
+  mesh.Transform(Inverse(CameraFromTurntable(SceneTurntableAxis(scene), 0)));
+  return mesh;
+}
+
+void SimulateTurntableSession(const SimRigOptions& options, const TurntableSimOptions& turntable,
+                              const PatternSequenceSpec& patterns, const std::string& folder, bool overwrite) {
+  ThrowIfInvalid(turntable, "TurntableSimOptions");
+  SimRigOptions view_options = options;
+  view_options.scene.turntable = true;
+  ThrowIfInvalid(view_options, "SimRigOptions");
+  const int num_patterns = NumPatterns(patterns);
+  const LensModel& camera = options.rig.camera;
+  const LensModel& projector = options.rig.projector;
+  const cv::Mat first = RenderPattern(patterns, 0);
+  if (first.cols != projector.width || first.rows != projector.height) {
+    ThrowInputError("pattern sequence '" + patterns.family + "'",
+                    "its images are " + std::to_string(first.cols) + "x" + std::to_string(first.rows) +
+                        " but the rig's projector is " + std::to_string(projector.width) + "x" +
+                        std::to_string(projector.height),
+                    "Give the patterns the projector's size");
+  }
+  const TurntableAxis axis = SceneTurntableAxis(options.scene);
+
+  SessionManifest manifest;
+  manifest.camera.id = "sim";
+  manifest.camera.width = camera.width;
+  manifest.camera.height = camera.height;
+  manifest.camera.bit_depth = options.photometry.bit_depth;
+  manifest.camera.channels = 1;
+  manifest.projector.id = "sim";
+  manifest.projector.width = projector.width;
+  manifest.projector.height = projector.height;
+  manifest.patterns = patterns;
+  manifest.ground_truth = "ground_truth";
+  manifest.calibration = "ground_truth/calibration.yaml";
+  manifest.turntable.known = true;
+  for (int i = 0; i < 3; ++i) {
+    manifest.turntable.point_mm[i] = axis.point_mm[i];
+    manifest.turntable.axis[i] = axis.direction[i];
+  }
+  const TriangleMesh object = TurntableObjectMesh(options.scene);
+  manifest.turntable.has_plate = true;
+  manifest.turntable.plate_z_mm = std::numeric_limits<double>::infinity();
+  for (const Eigen::Vector3d& vertex : object.vertices) {
+    manifest.turntable.plate_z_mm = std::min(manifest.turntable.plate_z_mm, vertex.z());
+  }
+  manifest.notes = "simulated scene '" + options.scene.name + "' on a turntable, " +
+                   std::to_string(turntable.views) + " views";
+  SessionWriter writer(folder, manifest, overwrite);
+
+  const std::string truth_folder = folder + "/ground_truth";
+  MakeDirectories(truth_folder);
+  WriteCalibration(truth_folder + "/calibration.yaml", options.rig);
+  WriteMeshPly(truth_folder + "/object.ply", object);
+
+  Progress progress("Simulating " + options.scene.name + " on a turntable", turntable.views * num_patterns);
+  for (int k = 0; k < turntable.views; ++k) {
+    const double angle = turntable.first_deg + 360.0 * k / turntable.views;
+    view_options.scene.turntable_deg = angle;
+    const SimRig rig(view_options);
+    const std::string view_folder = truth_folder + "/view_" + std::to_string(k);
+    WriteGroundTruth(view_folder, rig.truth());
+    WriteFileAtomic(view_folder + "/camera_from_turntable.yaml", PoseYaml(CameraFromTurntable(axis, angle), angle));
+    for (int i = 0; i < num_patterns; ++i) {
+      writer.AddFrame(i, rig.Render(i == 0 ? first : RenderPattern(patterns, i), k * num_patterns + i), k, -1,
+                      angle);
+      progress.Update(k * num_patterns + i + 1);
+    }
+  }
+  progress.Finish();
+  writer.Finish();
+  STRIA_LOG(Info) << "simulated " << turntable.views << " views of '" << options.scene.name << "' into " << folder;
+}
+
+}  // namespace stria
