@@ -1,0 +1,101 @@
+// A truncated signed distance volume over a box in the turntable frame, fused from organised depth maps, and its
+// extraction into a closed surface with Curless & Levoy's hole filling.
+//
+// Each voxel (centre x) is projected into every view with the camera lens (distortion included) and reads the
+// depth d of the nearest pixel. The signed distance along the ray is sdf = (d - z) |ray| / z, z the voxel's depth.
+//  - |sdf| <= truncation: a weighted running mean of s / truncation, with s = n . (x - p) the distance of the
+//    voxel to the tangent plane of the pixel's point p (normal n, facing the camera), clamped to the
+//    truncation, and weight = the pixel's weight (confidence x cos of the view angle, from FilterView). The
+//    point-to-plane distance does not depend on where in the pixel the voxel projects (the projective sdf of the
+//    nearest pixel is off by up to half a pixel's footprint times the tangent of the slant);
+//  - sdf > truncation: the voxel lies in front of the surface the pixel saw, so it is known empty;
+//  - sdf < -truncation, or the pixel has no depth: the view says nothing (KinectFusion's rule).
+// A voxel with no TSDF weight is "empty" when a view saw through it and "unseen" otherwise. Extraction runs on
+// the field F = TSDF where observed, +1 where empty and, with fill_holes, -1 (solid) where unseen and inside the
+// carve (a callback; without one, every unseen voxel counts as inside the carve), +1 where unseen outside it.
+// The zero level of F closes the observed surface along the boundary between empty and unseen space, so the
+// mesh is watertight. The box is padded with empty voxels, so the surface never touches the border.
+//
+// Surface extraction is marching tetrahedra (the Kuhn split of every cube into six tetrahedra around its main
+// diagonal, identical in all cubes, so neighbouring cubes share their face diagonals): vertices lie on tetrahedron
+// edges and are shared between the cells that meet there, so the mesh is a closed 2-manifold whenever no sample
+// of F is exactly zero (zeros are nudged to +1e-6). Triangles are oriented with their normals toward +F (out of
+// the object).
+#pragma once
+
+#include <cstdint>
+#include <functional>
+#include <string>
+#include <vector>
+
+#include <Eigen/Core>
+#include <opencv2/core/mat.hpp>
+
+#include "geometry/lens_model.h"
+#include "geometry/mesh.h"
+#include "geometry/rigid3.h"
+
+namespace stria {
+
+struct TsdfOptions {
+  double voxel_mm = 0.5;
+  double truncation_mm = 0;  // 0 = 4 voxels; must cover the depth noise (about 3 sigma)
+  bool fill_holes = true;    // close the surface where empty meets unseen (else unseen counts as empty)
+  // Components of the mesh with fewer faces than this fraction of the largest are dropped (floaters).
+  double min_component_fraction = 0.02;
+  int threads = 0;  // 0 = all cores
+  std::string Check() const;
+};
+
+// One view's input to the volume.
+struct TsdfView {
+  cv::Mat depth;   // CV_32FC1, Z in the camera frame (mm), NaN where none (FilteredView::depth)
+  cv::Mat weight;  // CV_32FC1, same size, >= 0 (FilteredView::weight)
+  cv::Mat points;   // CV_32FC3, same size, camera frame (mm), read where weight > 0
+  cv::Mat normals;  // CV_32FC3, same size, unit, facing the camera, read where weight > 0 (FilteredView::normals)
+  Rigid3d camera_from_turntable;
+};
+
+// True for points (turntable frame, mm) inside the carve; an empty function means "no carve". Called from
+// several threads at once: it must be thread-safe.
+using CarveContains = std::function<bool(const Eigen::Vector3d& point_in_turntable)>;
+
+struct TsdfStats {
+  int64_t voxels = 0;
+  int64_t observed = 0;  // with TSDF weight
+  int64_t empty = 0;     // seen through, without weight
+  int64_t unseen = 0;
+  int64_t filled = 0;    // unseen voxels made solid by the hole filling
+  int components_kept = 0;
+  int components_dropped = 0;
+  double integrate_seconds = 0;
+  double extract_seconds = 0;
+  double memory_mb = 0;  // of the volume's arrays
+};
+
+// Fuses the views into a volume over [box_min, box_max] (turntable frame) and extracts the closed surface.
+// `vertex_observed`, when given, gets one flag per vertex: 1 on the measured surface (between two voxels with TSDF
+// weight), 0 on the hole filling.
+// Throws InputError when the options are invalid, the box is empty, or the grid would exceed 2^31 voxels; sizes
+// of the maps differing from the camera's are a caller bug.
+TriangleMesh FuseTsdf(const std::vector<TsdfView>& views, const LensModel& camera, const Eigen::Vector3d& box_min,
+                      const Eigen::Vector3d& box_max, const TsdfOptions& options, const CarveContains& carve = {},
+                      TsdfStats* stats = nullptr, std::vector<uint8_t>* vertex_observed = nullptr);
+
+// Marching tetrahedra on a scalar grid: `values` has nx*ny*nz samples, x fastest, sample (i, j, k) at
+// origin + voxel_mm * (i, j, k). Returns the zero level with normals toward positive values. The grid's border
+// samples should be positive for a closed surface.
+// With `measured` (one flag per sample) and `vertex_measured`, each vertex is flagged 1 when both samples of its
+// edge are measured (a vertex of the observed surface, not of the hole filling).
+TriangleMesh ExtractZeroLevel(const std::vector<float>& values, int nx, int ny, int nz,
+                              const Eigen::Vector3d& origin, double voxel_mm,
+                              const std::vector<uint8_t>* measured = nullptr,
+                              std::vector<uint8_t>* vertex_measured = nullptr);
+
+// Keeps the connected components (faces sharing vertices) with at least `min_fraction` of the largest one's
+// faces; returns how many were dropped. Unused vertices are removed (and their entries of `vertex_flags`, when
+// given, one per vertex).
+int DropSmallComponents(TriangleMesh* mesh, double min_fraction, int* kept = nullptr,
+                        std::vector<uint8_t>* vertex_flags = nullptr);
+
+}  // namespace stria

@@ -1,0 +1,235 @@
+#include "pipeline/fuse_scan.h"
+
+#include <chrono>
+#include <cmath>
+#include <cstdio>
+#include <filesystem>
+#include <limits>
+#include <sstream>
+
+#include "capture/session.h"
+#include "geometry/calibration.h"
+#include "geometry/turntable.h"
+#include "sim/ground_truth.h"
+#include "triangulate/triangulate.h"
+#include "util/error.h"
+#include "util/file_util.h"
+#include "util/image_io.h"
+#include "util/json_writer.h"
+#include "util/logging.h"
+#include "util/options.h"
+
+namespace stria {
+namespace {
+
+namespace fs = std::filesystem;
+
+bool IsFile(const fs::path& path) {
+  std::error_code error;
+  return fs::is_regular_file(path, error);
+}
+
+void AddDistance(JsonWriter* json, const std::string& key, const DistanceSummary& d) {
+  json->BeginObject(key).Add("count", d.count).Add("mean_mm", d.mean_mm).Add("within_tau", d.within_tau);
+  json->EndObject();
+}
+
+void WriteReport(const std::string& path, const FuseScanSummary& s, const FuseScanOptions& options) {
+  JsonWriter json;
+  json.BeginObject();
+  json.Add("session", s.session).Add("reconstruction", s.reconstruction);
+  json.BeginArray("views");
+  for (const int v : s.views) json.AddElement(v);
+  json.EndArray();
+  json.Add("carved", s.carved);
+  json.Add("voxel_mm", options.fuse.tsdf.voxel_mm);
+  json.Add("mesh_faces", static_cast<int64_t>(s.fuse.mesh.faces.size()));
+  json.Add("watertight_manifold", s.fuse.topology.watertight_manifold());
+  if (s.has_truth) {
+    json.BeginObject("truth");
+    json.Add("tau_mm", options.evaluation.tau_mm);
+    AddDistance(&json, "accuracy", s.metrics.accuracy);
+    AddDistance(&json, "accuracy_observed", s.metrics.accuracy_observed);
+    AddDistance(&json, "completeness", s.metrics.completeness);
+    AddDistance(&json, "completeness_observed", s.metrics.completeness_observed);
+    AddDistance(&json, "completeness_unobserved", s.metrics.completeness_unobserved);
+    json.Add("chamfer_mm", s.metrics.chamfer_mm).Add("fscore", s.metrics.fscore);
+    json.Add("fscore_observed", s.metrics.fscore_observed);
+    json.EndObject();
+  }
+  json.Add("seconds_total", s.seconds_total);
+  json.EndObject();
+  WriteFileAtomic(path, json.str());
+}
+
+}  // namespace
+
+std::string FuseScanOptions::Check() const {
+  std::string violation = fuse.Check();
+  if (!violation.empty()) return violation;
+  STRIA_CHECK_OPTION_GT(box_radius_mm, 0.0);
+  STRIA_CHECK_OPTION_GT(box_height_mm, 0.0);
+  STRIA_CHECK_OPTION_GE(plate_clearance_mm, 0.0);
+  return evaluation.Check();
+}
+
+std::string FuseScanSummary::BriefReport() const {
+  std::ostringstream out;
+  out << "fused " << views.size() << " views" << (carved ? " inside the carve" : " (no carve)") << "\n"
+      << fuse.BriefReport();
+  if (has_truth) {
+    char line[320];
+    std::snprintf(line, sizeof(line),
+                  "against truth (observed parts): accuracy %.4f mm, completeness %.4f mm, F %.4f; all: accuracy "
+                  "%.4f mm, completeness %.4f mm, F %.4f, chamfer %.4f mm\n",
+                  metrics.accuracy_observed.mean_mm, metrics.completeness_observed.mean_mm, metrics.fscore_observed,
+                  metrics.accuracy.mean_mm, metrics.completeness.mean_mm, metrics.fscore, metrics.chamfer_mm);
+    out << line;
+  }
+  char line[256];
+  std::snprintf(line, sizeof(line), "%.1f s; written to %s: mesh.ply mesh.stl mesh.obj cloud.ply cloud.pcd fuse.json "
+                "report.json", seconds_total, out_folder.c_str());
+  out << line;
+  return out.str();
+}
+
+FuseScanSummary FuseScan(const std::string& path, const std::string& out_folder, const FuseScanOptions& options) {
+  ThrowIfInvalid(options, "FuseScanOptions");
+  const auto start = std::chrono::steady_clock::now();
+  FuseScanSummary summary;
+  summary.out_folder = out_folder;
+  fs::path session_folder = path, reconstruction = options.reconstruction;
+  if (!IsFile(fs::path(path) / kManifestName)) {
+    if (IsFile(fs::path(path).parent_path() / kManifestName)) {
+      session_folder = fs::path(path).parent_path();
+      if (reconstruction.empty()) reconstruction = path;
+    } else {
+      ThrowInputError(path, "is neither a session (no session.yaml) nor a reconstruction inside one",
+                      "Give the session folder or its reconstruction folder");
+    }
+  }
+  if (reconstruction.empty()) reconstruction = session_folder / "reconstruction";
+  summary.session = session_folder.string();
+  summary.reconstruction = reconstruction.string();
+
+  const Session session = Session::Open(session_folder.string());
+  const SessionManifest& manifest = session.manifest();
+  if (!manifest.turntable.known) {
+    ThrowInputError((session_folder / kManifestName).string(),
+                    "has no turntable axis, so the poses of its views are unknown",
+                    "Record on a calibrated turntable (stria simulate --views N does), or add the turntable key "
+                    "(docs/session-format.md)");
+  }
+  const TurntableAxis axis{Eigen::Vector3d(manifest.turntable.point_mm), Eigen::Vector3d(manifest.turntable.axis)};
+  ReconstructOptions reconstruct = options.reconstruct;
+  if (manifest.calibration.empty() && reconstruct.calibration_path.empty()) {
+    ThrowInputError(session_folder.string(), "the session records no calibration",
+                    "Record the rig's calibration with the session");
+  }
+  const RigCalibration rig = ReadCalibration(reconstruct.calibration_path.empty()
+                                                 ? (session_folder / manifest.calibration).string()
+                                                 : reconstruct.calibration_path);
+  const cv::Mat rays = CameraRayTable(rig.camera);
+
+  // Reconstruct what is missing, read each view's depth and confidence, and make its organised points.
+  LogHeading("fuse: views of " + session_folder.string());
+  std::vector<FuseView> views;
+  std::vector<CarveView> carve_views;
+  for (const int k : session.Views()) {
+    double angle = 0;
+    for (const FrameRecord& frame : manifest.frames) {
+      if (frame.view == k) {
+        angle = frame.turntable_deg;
+        break;
+      }
+    }
+    const fs::path view_folder = reconstruction / ("view_" + std::to_string(k));
+    const fs::path depth_path = view_folder / "depth.tiff";
+    if (!IsFile(depth_path)) {
+      STRIA_LOG(Info) << "view " << k << " has no reconstruction in " << view_folder.string() << "; reconstructing";
+      reconstruct.view = k;
+      Reconstruct(session_folder.string(), view_folder.string(), reconstruct);
+    }
+    const cv::Mat depth = ReadImage(depth_path.string());
+    if (depth.type() != CV_32FC1 || depth.cols != rig.camera.width || depth.rows != rig.camera.height) {
+      ThrowInputError(depth_path.string(), "is not a float32 depth map of the camera's size",
+                      "Reconstruct the view again");
+    }
+    FuseView view;
+    view.name = "view " + std::to_string(k) + " (" + view_folder.string() + ")";
+    view.has_pose = true;
+    view.camera_from_turntable = CameraFromTurntable(axis, angle);
+    const float nan = std::numeric_limits<float>::quiet_NaN();
+    view.points = cv::Mat(depth.size(), CV_32FC3, cv::Scalar(nan, nan, nan));
+    for (int y = 0; y < depth.rows; ++y) {
+      for (int x = 0; x < depth.cols; ++x) {
+        const float z = depth.at<float>(y, x);
+        const cv::Vec2f& ray = rays.at<cv::Vec2f>(y, x);
+        if (std::isfinite(z) && std::isfinite(ray[0])) view.points.at<cv::Vec3f>(y, x) = cv::Vec3f(ray[0] * z, ray[1] * z, z);
+      }
+    }
+    const fs::path confidence_path = view_folder / "confidence.tiff";
+    if (IsFile(confidence_path)) {
+      view.confidence = ReadImage(confidence_path.string());
+      if (view.confidence.type() != CV_32FC1 || view.confidence.size() != depth.size()) {
+        ThrowInputError(confidence_path.string(), "is not a float32 map of the camera's size",
+                        "Reconstruct the view again");
+      }
+      view.confidence = view.confidence.clone();
+      for (int y = 0; y < depth.rows; ++y) {
+        for (int x = 0; x < depth.cols; ++x) {
+          float& c = view.confidence.at<float>(y, x);
+          if (!std::isfinite(c)) c = 0.0f;
+        }
+      }
+    }
+    views.push_back(view);
+    carve_views.push_back({k, view.camera_from_turntable, depth});
+    summary.views.push_back(k);
+  }
+
+  // The working box, and the carve over it.
+  const double bottom = (manifest.turntable.has_plate ? manifest.turntable.plate_z_mm : -options.box_height_mm / 2);
+  const Eigen::Vector3d box_min(-options.box_radius_mm, -options.box_radius_mm, bottom + options.plate_clearance_mm);
+  const Eigen::Vector3d box_max(options.box_radius_mm, options.box_radius_mm, bottom + options.box_height_mm);
+  FuseOptions fuse = options.fuse;
+  fuse.box_min = box_min;
+  fuse.box_max = box_max;
+  CarveOctree octree;
+  CarveContains contains;
+  if (options.use_carve && !options.skip_carve) {
+    LogHeading("fuse: carve");
+    CarveOptions carve = options.carve;
+    carve.box_min_mm = Eigen::Vector3d(box_min.x(), box_min.y(), bottom);
+    carve.box_max_mm = box_max;
+    octree = CarveWithOctree(rig, carve_views, carve, &summary.carve_stats);
+    summary.carved = true;
+    contains = [&octree](const Eigen::Vector3d& point) { return octree.StateAt(point) == VoxelState::kUnknown; };
+  }
+  summary.fuse = Fuse(rig.camera, views, fuse, contains);
+  MakeDirectories(out_folder);
+  WriteFuseOutputs(out_folder, summary.fuse);
+
+  const fs::path object = session_folder / manifest.ground_truth / "object.ply";
+  if (options.evaluate && !manifest.ground_truth.empty() && IsFile(object)) {
+    LogHeading("fuse: evaluate against " + object.string());
+    const TriangleMesh truth = ReadMesh(object.string());
+    std::vector<TruthView> truth_views;
+    for (size_t i = 0; i < summary.views.size(); ++i) {
+      const fs::path folder = session_folder / manifest.ground_truth / ("view_" + std::to_string(summary.views[i]));
+      if (!fs::is_directory(folder)) continue;
+      const GroundTruth view_truth = ReadGroundTruth(folder.string());
+      truth_views.push_back({views[i].camera_from_turntable, view_truth.depth, view_truth.label});
+    }
+    const std::vector<uint8_t> observed =
+        ObservedSamples(SampleSurface(truth, options.evaluation.sample_spacing_mm, options.evaluation.seed),
+                        rig.camera, truth_views);
+    summary.metrics = EvaluateModel(summary.fuse.mesh, truth, observed, options.evaluation);
+    summary.has_truth = true;
+  }
+  summary.seconds_total = std::chrono::duration<double>(std::chrono::steady_clock::now() - start).count();
+  WriteReport((fs::path(out_folder) / "report.json").string(), summary, options);
+  return summary;
+}
+
+}  // namespace stria

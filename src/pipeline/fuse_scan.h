@@ -1,0 +1,51 @@
+// The fused model of a recorded or simulated multi-view session (docs/fusion.md): each view's reconstruction
+// (made on demand), its pose from the session's turntable axis and angle, the carve (src/carve) as the hole
+// filling's bound, fusion (src/fuse) into a watertight mesh, and, where the session has ground truth, the
+// model's accuracy, completeness and F-score against ground_truth/object.ply.
+#pragma once
+
+#include <string>
+#include <vector>
+
+#include "carve/carve.h"
+#include "carve/evaluate_model.h"
+#include "fuse/fuse.h"
+#include "pipeline/reconstruct.h"
+
+namespace stria {
+
+struct FuseScanOptions {
+  FuseOptions fuse;            // its box is replaced by the working box below
+  // The working box (turntable frame): |x|, |y| <= box_radius_mm about the axis; z from plate_clearance_mm above
+  // the plate (the manifest's plate_z_mm, else from -box_height_mm / 2) up to the box's top.
+  double box_radius_mm = 100;
+  double box_height_mm = 200;
+  double plate_clearance_mm = 0.5;  // the plate's own points stay out of the model
+  bool use_carve = true;            // bound the hole filling by the carve
+  bool skip_carve = false;          // same as !use_carve (the pipeline's skip_<stage> spelling)
+  CarveOptions carve;               // its box is set to the working box
+  std::string reconstruction;       // folder of view_<k>/depth.tiff; empty: <session>/reconstruction
+  ReconstructOptions reconstruct;   // for views reconstructed here
+  bool evaluate = true;             // against ground_truth/object.ply when the session has it
+  ModelEvaluationOptions evaluation;
+  std::string Check() const;
+};
+
+struct FuseScanSummary {
+  std::string session, reconstruction, out_folder;
+  std::vector<int> views;
+  bool carved = false;
+  CarveStats carve_stats;
+  FuseResult fuse;
+  bool has_truth = false;
+  ModelMetrics metrics;
+  double seconds_total = 0;
+  std::string BriefReport() const;
+};
+
+// Fuses the session at `path` (a session folder, or a reconstruction folder inside one) into `out_folder`:
+// mesh.ply, mesh.stl, mesh.obj, cloud.ply, cloud.pcd, fuse.json and report.json (with the metrics against truth).
+// Throws InputError for a session without a turntable axis, a view without points (naming it), an empty carve.
+FuseScanSummary FuseScan(const std::string& path, const std::string& out_folder, const FuseScanOptions& options = {});
+
+}  // namespace stria

@@ -1,0 +1,84 @@
+#include <cstdio>
+#include <string>
+
+#include "commands.h"
+#include "flags.h"
+#include "pipeline/fuse_scan.h"
+
+namespace stria {
+namespace {
+
+void AddFuseFlags(FlagParser* flags, FuseScanOptions* options) {
+  flags->AddDouble("voxel", &options->fuse.tsdf.voxel_mm, "TSDF voxel edge, mm");
+  flags->AddDouble("truncation", &options->fuse.tsdf.truncation_mm, "TSDF truncation, mm (0 = 4 voxels)");
+  flags->AddBool("fill-holes", &options->fuse.tsdf.fill_holes, "close the surface where empty meets unseen");
+  flags->AddBool("carve", &options->use_carve, "bound the hole filling by the carve (src/carve)");
+  flags->AddDouble("carve-voxel", &options->carve.voxel_mm, "the carve's voxel edge, mm");
+  flags->AddBool("skip-registration", &options->fuse.skip_registration, "trust the turntable poses as they are");
+  flags->AddDouble("icp-distance", &options->fuse.registration.max_correspondence_mm,
+                   "ICP: correspondences farther apart are rejected (first round), mm");
+  flags->AddDouble("icp-final-distance", &options->fuse.registration.final_correspondence_mm,
+                   "ICP: the same in the last round, mm");
+  flags->AddInt("icp-iterations", &options->fuse.registration.max_iterations, "ICP iterations per view and round");
+  flags->AddDouble("box-radius", &options->box_radius_mm, "working box: half its width about the axis, mm");
+  flags->AddDouble("box-height", &options->box_height_mm, "working box: its height above the plate, mm");
+  flags->AddString("reconstruction", &options->reconstruction,
+                   "folder of the views' reconstructions (default: SESSION/reconstruction)");
+  flags->AddBool("evaluate", &options->evaluate, "measure against the session's ground truth");
+}
+
+}  // namespace
+
+int RunFuse(int argc, char** argv) {
+  FuseScanOptions options;
+  std::string path;
+  std::string out;
+  FlagParser flags("fuse",
+                   "stria fuse: fuse the views of a multi-view turntable scan into one watertight mesh.\n\n"
+                   "Example:\n"
+                   "  stria simulate --scene bunny --size 100 --views 12 --out bunny12\n"
+                   "  stria reconstruct bunny12 --out bunny12/reconstruction\n"
+                   "  stria fuse bunny12/reconstruction --out bunny12/model\n\n"
+                   "RECONSTRUCTION-OR-SESSION is a reconstruction folder inside a session, or the session folder\n"
+                   "(views missing from the reconstruction are reconstructed first). Each view is filtered (depth\n"
+                   "edges, outliers, grazing points), registered from the turntable poses by point-to-plane ICP,\n"
+                   "and fused in a TSDF inside the carve; holes close where empty meets unseen space. Writes, in the\n"
+                   "turntable frame: mesh.ply, mesh.stl, mesh.obj, cloud.ply, cloud.pcd, fuse.json and report.json\n"
+                   "(accuracy, completeness and F-score where the session has ground truth). docs/fusion.md explains.");
+  flags.AddPositional("RECONSTRUCTION-OR-SESSION", &path, "reconstruction folder, or the session folder");
+  flags.AddString("out", &out, "output folder");
+  AddFuseFlags(&flags, &options);
+  flags.Require("out");
+  if (!flags.Parse(argc, argv, 2)) return 0;
+  options.reconstruct.write_previews = false;
+  const FuseScanSummary summary = FuseScan(path, out, options);
+  std::printf("%s\n", summary.BriefReport().c_str());
+  return 0;
+}
+
+int RunScan(int argc, char** argv) {
+  FuseScanOptions options;
+  std::string session;
+  std::string out;
+  FlagParser flags("scan",
+                   "stria scan: a recorded or simulated multi-view session to a model: reconstruct each view, carve,\n"
+                   "fuse.\n\n"
+                   "Example:\n"
+                   "  stria simulate --scene bunny --size 100 --views 12 --out bunny12\n"
+                   "  stria scan --session bunny12 --out bunny12/scan\n\n"
+                   "Writes OUT/reconstruction/view_<k>/ (as stria reconstruct) and OUT/model/ (as stria fuse).\n"
+                   "docs/fusion.md explains.");
+  flags.AddString("session", &session, "the multi-view session folder");
+  flags.AddString("out", &out, "output folder");
+  AddFuseFlags(&flags, &options);
+  flags.Require("session");
+  flags.Require("out");
+  if (!flags.Parse(argc, argv, 2)) return 0;
+  options.reconstruct.write_previews = false;
+  if (options.reconstruction.empty()) options.reconstruction = out + "/reconstruction";
+  const FuseScanSummary summary = FuseScan(session, out + "/model", options);
+  std::printf("%s\n", summary.BriefReport().c_str());
+  return 0;
+}
+
+}  // namespace stria
