@@ -53,7 +53,8 @@ double ReportNumber(const std::string& report_path, const std::string& key) {
 }
 
 TEST(CliTest, EveryCommandHelpOpensWithAWorkingExample) {
-  for (const char* command : {"simulate", "reconstruct", "patterns", "import", "calibration import"}) {
+  for (const char* command : {"simulate", "reconstruct", "patterns", "import", "calibration import", "record",
+                              "devices"}) {
     const RunResult result = RunStria(std::string(command) + " --help");
     EXPECT_EQ(result.status, 0) << command << ":\n" << result.output;
     EXPECT_THAT(result.output, HasSubstr("Example")) << command;
@@ -62,6 +63,18 @@ TEST(CliTest, EveryCommandHelpOpensWithAWorkingExample) {
   const RunResult usage = RunStria("");
   EXPECT_EQ(usage.status, 1);
   EXPECT_THAT(usage.output, HasSubstr("stria simulate --scene plane"));
+}
+
+// `stria devices` lists every kind of device, saying "none" plainly where there is none (as on CI machines).
+TEST(CliTest, DevicesListsEachKind) {
+  const RunResult result = RunStria("devices");
+  EXPECT_EQ(result.status, 0) << result.output;
+  EXPECT_THAT(result.output, HasSubstr("Cameras (V4L2):"));
+  EXPECT_THAT(result.output, HasSubstr("Display outputs (XRandR):"));
+  EXPECT_THAT(result.output, HasSubstr("USB projectors (DLP LightCrafter 4500, 0451:6401):"));
+  const RunResult latency = RunStria("devices --measure-latency");
+  EXPECT_EQ(latency.status, 2);
+  EXPECT_THAT(latency.output, HasSubstr("needs the station. Add --rig station.yaml"));
 }
 
 TEST(CliTest, SimulateThenReconstructAPlaneMeetsTheAccuracyTargets) {
@@ -134,6 +147,20 @@ TEST(CliTest, ImportedPatternImagesReplayAsASessionWithoutCopying) {
                "/session2");
   EXPECT_EQ(result.status, 2);
   EXPECT_THAT(result.output, HasSubstr("holds 26 images, but OpenCV's Gray code for a 128x48 projector has 28"));
+}
+
+// stria calibrate on a recorded session: bad input names the folder or the flag, and nothing is written.
+TEST(CliTest, CalibrateSessionBadInput) {
+  const std::string folder = MakeTestFolder();
+  RunResult result = RunStria("calibrate --session " + folder + "/none --board 9x7 --square 20 --out " + folder +
+                              "/rig.yaml --non-interactive");
+  EXPECT_EQ(result.status, 2) << result.output;
+  EXPECT_THAT(result.output, HasSubstr(folder + "/none"));
+  result = RunStria("calibrate --session " + folder + " --board 9by7 --square 20 --out " + folder +
+                    "/rig.yaml --non-interactive");
+  EXPECT_EQ(result.status, 2) << result.output;
+  EXPECT_THAT(result.output, HasSubstr("'9by7' is not a board size"));
+  EXPECT_FALSE(fs::exists(folder + "/rig.yaml"));
 }
 
 }  // namespace

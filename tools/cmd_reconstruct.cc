@@ -1,5 +1,8 @@
 #include <cstdio>
+#include <string>
+#include <vector>
 
+#include "capture/session.h"
 #include "commands.h"
 #include "flags.h"
 #include "pipeline/reconstruct.h"
@@ -16,6 +19,8 @@ int RunReconstruct(int argc, char** argv) {
                    "Example:\n"
                    "  stria simulate --scene plane --out scan1\n"
                    "  stria reconstruct scan1 --out scan1/reconstruction\n\n"
+                   "A multi-view session (stria simulate --views 12) is reconstructed view by view into\n"
+                   "OUT/view_<k>/ unless --view picks one.\n"
                    "Writes cloud.ply (x y z mm, colour, confidence), depth.tiff (float mm, NaN = no point),\n"
                    "u/v/confidence maps and previews, and report.json (accuracy against the truth when the\n"
                    "session has ground truth).");
@@ -23,7 +28,8 @@ int RunReconstruct(int argc, char** argv) {
   flags.AddString("out", &out, "output folder");
   flags.AddString("calibration", &options.calibration_path,
                   "calibration file; default: the one recorded with the session");
-  flags.AddInt("view", &options.view, "which view of the session");
+  int view = -1;
+  flags.AddInt("view", &view, "which view of the session; default: every view (into OUT/view_<k>/ when several)");
   flags.AddDouble("min-contrast", &options.decode.min_contrast, "white - black threshold, fraction of full scale");
   flags.AddDouble("min-bit-margin", &options.decode.min_bit_margin,
                   "|pattern - inverse| threshold, fraction of full scale");
@@ -43,8 +49,24 @@ int RunReconstruct(int argc, char** argv) {
   if (!flags.Parse(argc, argv, 2)) return 0;
   options.decode.subpixel = subpixel;
   options.skip_filter = !filter;
-  const ReconstructSummary summary = Reconstruct(session, out, options);
-  std::printf("%s\n", summary.BriefReport().c_str());
+  if (view >= 0) {
+    options.view = view;
+    const ReconstructSummary summary = Reconstruct(session, out, options);
+    std::printf("%s\n", summary.BriefReport().c_str());
+    return 0;
+  }
+  const std::vector<int> views = Session::Open(session).Views();
+  if (views.size() <= 1) {
+    options.view = views.empty() ? 0 : views[0];
+    const ReconstructSummary summary = Reconstruct(session, out, options);
+    std::printf("%s\n", summary.BriefReport().c_str());
+    return 0;
+  }
+  for (const int k : views) {
+    options.view = k;
+    const ReconstructSummary summary = Reconstruct(session, out + "/view_" + std::to_string(k), options);
+    std::printf("%s\n", summary.BriefReport().c_str());
+  }
   return 0;
 }
 

@@ -1,11 +1,37 @@
 #include "commands.h"
 #include "flags.h"
+#include "pattern/colour_stripes.h"
 #include "pattern/gray_code.h"
+#include "calib/board_detect.h"
+#include "sim/board_session.h"
 #include "sim/sim_rig.h"
+#include "sim/turntable.h"
+#include "util/parse.h"
 #include "util/error.h"
 #include "util/logging.h"
 
 namespace stria {
+namespace {
+
+// "x,y,z" -> a vector; InputError naming the flag otherwise.
+Eigen::Vector3d ParseVectorFlag(const std::string& flag, const std::string& text) {
+  Eigen::Vector3d vector;
+  size_t start = 0;
+  for (int i = 0; i < 3; ++i) {
+    const size_t comma = i < 2 ? text.find(',', start) : text.size();
+    const std::optional<double> value =
+        comma == std::string::npos ? std::nullopt : ParseDouble(text.substr(start, comma - start));
+    if (!value) {
+      ThrowInputError("stria simulate --" + flag, "'" + text + "' is not three numbers x,y,z",
+                      "Give it as --" + flag + " 0,-1,0");
+    }
+    vector[i] = *value;
+    start = comma + 1;
+  }
+  return vector;
+}
+
+}  // namespace
 
 int RunSimulate(int argc, char** argv) {
   SimRigOptions options;
@@ -17,21 +43,35 @@ int RunSimulate(int argc, char** argv) {
   bool columns_only = false;
   bool overwrite = false;
   FlagParser flags("simulate",
-                   "stria simulate: render a Gray-code scan of a known scene with the simulated rig.\n\n"
+                   "stria simulate: render a Gray-code (or colour-stripe) scan of a known scene with the simulated rig.\n\n"
                    "Example:\n"
                    "  stria simulate --scene sphere --out scans/sphere\n"
-                   "  stria reconstruct scans/sphere --out scans/sphere/reconstruction\n\n"
+                   "  stria reconstruct scans/sphere --out scans/sphere/reconstruction\n"
+                   "  stria simulate --scene bunny --views 12 --out scans/bunny12   (a turntable session)\n"
+                   "  stria simulate --scene board --poses 20 --out scans/cal       (a calibration session)\n"
+                   "  stria simulate --scene bar --pattern colour-stripes --out scans/bar  (one-shot colour stripes)\n\n"
                    "The session holds the frames, the rig's true calibration and the ground truth (depth, projector\n"
                    "coordinates, normals, lit/shadow labels, the scene mesh), so reconstructions of it are measured.");
   flags.AddString("out", &out, "session folder to write");
-  flags.AddString("scene", &options.scene.name, "plane, sphere, box, step, vgroove, bunny, or mesh");
+  flags.AddString("scene", &options.scene.name, "plane, sphere, box, step, vgroove, bunny, mesh, board, or bar");
   flags.AddString("mesh", &options.scene.mesh_path, "mesh file (PLY, OBJ, STL) for --scene mesh");
   flags.AddDouble("mesh-scale", &options.scene.mesh_scale, "mm per mesh unit; 0 fits the mesh to --size");
   flags.AddDouble("distance", &options.scene.distance_mm, "distance of the scene from the camera, mm");
   flags.AddDouble("size", &options.scene.size_mm, "object size in mm; 0 = the scene's default");
   flags.AddDouble("albedo", &options.scene.albedo, "object reflectance, (0, 1]");
   flags.AddBool("backdrop", &options.scene.backdrop, "put a wall behind objects");
-  flags.AddString("pattern", &pattern, "pattern family: gray");
+  flags.AddString("pattern", &pattern, "pattern family: gray or colour-stripes");
+  ColourStripeOptions stripes;
+  stripes.projector_width = options.rig.projector.width;
+  stripes.projector_height = options.rig.projector.height;
+  flags.AddInt("stripe-width", &stripes.stripe_width_px, "colour-stripes: stripe width, projector pixels");
+  flags.AddInt("debruijn-k", &stripes.k, "colour-stripes: transitions per symbol (2..7)");
+  flags.AddInt("debruijn-n", &stripes.n, "colour-stripes: de Bruijn order");
+  flags.AddBool("colour-calibration-frames", &stripes.calibration_frames,
+                "colour-stripes: add white, black, red, green, blue frames (camera colour response)");
+  flags.AddString("texture", &options.scene.texture, "surface texture: none, checker or noise");
+  flags.AddDouble("texture-period", &options.scene.texture_period_mm, "texture period, mm");
+  flags.AddDouble("texture-contrast", &options.scene.texture_contrast, "texture contrast, [0, 1]");
   flags.AddBool("columns-only", &columns_only, "project column codes only (triangulated ray-plane)");
   flags.AddDouble("noise", &options.photometry.noise_sigma, "sensor noise sigma, fraction of full scale");
   flags.AddDouble("ambient", &options.photometry.ambient, "ambient light, fraction of full scale");
@@ -40,19 +80,60 @@ int RunSimulate(int argc, char** argv) {
   flags.AddDouble("gamma", &options.photometry.camera_gamma, "camera gamma");
   flags.AddInt("bit-depth", &options.photometry.bit_depth, "8 or 16");
   flags.AddInt("supersampling", &options.photometry.supersampling, "rays per pixel per axis");
+  TurntableSimOptions turntable;
+  turntable.views = 1;
+  std::string axis_text = "0,-1,0";
+  std::string axis_point_text;
+  flags.AddInt("views", &turntable.views,
+               "turntable views (> 1: the object on a turntable, one view every 360/N degrees, in one session)");
+  flags.AddDouble("first-deg", &turntable.first_deg, "turntable angle of view 0, degrees");
+  flags.AddString("turntable-axis", &axis_text, "turntable axis direction x,y,z in the camera frame (up: 0,-1,0)");
+  flags.AddString("turntable-point", &axis_point_text,
+                  "a point x,y,z (mm, camera frame) on the turntable axis; default 0,0,<distance>");
+  BoardPoseOptions board_poses;
+  std::string board_size = "9x7";
+  flags.AddInt("poses", &board_poses.poses, "--scene board: number of random board poses (views)");
+  flags.AddString("board", &board_size, "--scene board: inner corners COLSxROWS");
+  flags.AddDouble("square", &options.scene.board_square_mm, "--scene board: square side, mm");
   int seed = static_cast<int>(options.seed);
   flags.AddInt("seed", &seed, "noise seed");
   flags.AddBool("overwrite", &overwrite, "replace an existing session in --out");
   flags.Require("out");
   if (!flags.Parse(argc, argv, 2)) return 0;
-  if (pattern != "gray") {
+  if (pattern != "gray" && pattern != kColourStripesFamily) {
     ThrowInputError("stria simulate --pattern", "'" + pattern + "' is not a pattern family Stria has",
-                    "Use --pattern gray");
+                    "Use --pattern gray or --pattern colour-stripes");
   }
   options.seed = static_cast<uint64_t>(seed);
   if (columns_only) code.rows = false;
   LogHeading("simulate " + options.scene.name);
-  SimulateSession(options, ToSpec(code), out, overwrite);
+  if (options.scene.name == "board") {
+    const ChessboardSpec board = ParseBoardSize(board_size, options.scene.board_square_mm, "stria simulate --board");
+    options.scene.board_cols = board.cols;
+    options.scene.board_rows = board.rows;
+    board_poses.seed = options.seed;
+    const BoardTruth truth = RandomBoardPoses(options.rig, options.scene, board_poses);
+    SimulateBoardSession(options, ToSpec(code), truth, out, overwrite);
+    STRIA_LOG(Info) << "session written to " << out << "; next: stria calibrate --session " << out << " --board "
+                    << board_size << " --square " << options.scene.board_square_mm << " --out " << out
+                    << "/calibration.yaml --non-interactive";
+    return 0;
+  }
+  if (turntable.views > 1) {
+    options.scene.turntable_axis = ParseVectorFlag("turntable-axis", axis_text);
+    options.scene.turntable_point_mm = axis_point_text.empty() ? Eigen::Vector3d(0, 0, options.scene.distance_mm)
+                                                               : ParseVectorFlag("turntable-point", axis_point_text);
+    SimulateTurntableSession(options, turntable, pattern == kColourStripesFamily ? ToSpec(stripes) : ToSpec(code),
+                             out, overwrite);
+    STRIA_LOG(Info) << "session written to " << out << "; next: stria reconstruct " << out << " --out " << out
+                    << "/reconstruction (every view), then stria carve " << out << "/reconstruction --out " << out
+                    << "/carve";
+    return 0;
+  }
+  if (turntable.views < 1) {
+    ThrowInputError("stria simulate --views", std::to_string(turntable.views) + " views", "Give --views 1 or more");
+  }
+  SimulateSession(options, pattern == kColourStripesFamily ? ToSpec(stripes) : ToSpec(code), out, overwrite);
   STRIA_LOG(Info) << "session written to " << out << "; next: stria reconstruct " << out << " --out " << out
                   << "/reconstruction";
   return 0;

@@ -20,7 +20,13 @@ constexpr Command kCommands[] = {
     {"reconstruct", stria::RunReconstruct, "decode and triangulate a session: cloud, depth map, report"},
     {"patterns", stria::RunPatterns, "write the projector's pattern images to a folder"},
     {"import", stria::RunImport, "make a session from another tool's captured images (no copying)"},
+    {"calibrate", stria::RunCalibrate, "calibrate camera and projector from a session of chessboard poses"},
     {"calibration", stria::RunCalibration, "calibration files: import from OpenCV stereo calibrations"},
+    {"record", stria::RunRecord, "scan at the station: show the patterns, capture in sync, write the session"},
+    {"carve", stria::RunCarve, "carve a multi-view session: the volume its views prove empty, carve.ply"},
+    {"fuse", stria::RunFuse, "fuse a multi-view session's views into one watertight mesh (PLY, STL, OBJ)"},
+    {"scan", stria::RunScan, "a multi-view session to a model: reconstruct each view, carve, fuse"},
+    {"devices", stria::RunDevices, "list cameras, display outputs and USB projectors; measure the sync latency"},
 };
 
 void PrintUsage() {

@@ -1,5 +1,5 @@
 stria_add_library(geometry
-  SRCS calibration.cc fit.cc lens_model.cc mesh.cc rigid3.cc
+  SRCS calibration.cc fit.cc lens_model.cc mesh.cc rigid3.cc turntable.cc
   PUBLIC_LINK_LIBS stria_util Eigen3::Eigen
   PRIVATE_LINK_LIBS opencv_core opencv_calib3d)
 

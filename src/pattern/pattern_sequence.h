@@ -11,7 +11,7 @@
 namespace stria {
 
 struct PatternSequenceSpec {
-  std::string family;                         // "gray" (more families later)
+  std::string family;                         // "gray" (pattern/gray_code.h) or "colour-stripes" (pattern/colour_stripes.h)
   std::map<std::string, std::string> params;  // family-specific, written to the manifest as-is
 };
 
@@ -22,7 +22,8 @@ int NumPatterns(const PatternSequenceSpec& spec);
 // A short, stable name of pattern `index` ("white", "col_b9", "col_b9_inv"), for file names and messages.
 std::string PatternName(const PatternSequenceSpec& spec, int index);
 
-// The projector image of pattern `index`: CV_8UC1 of the projector's size (0 dark, 255 lit).
+// The projector image of pattern `index`, of the projector's size: CV_8UC1 for "gray" (0 dark, 255 lit), CV_8UC3
+// (BGR, each channel 0 or 255) for "colour-stripes".
 cv::Mat RenderPattern(const PatternSequenceSpec& spec, int index);
 
 }  // namespace stria

@@ -10,7 +10,9 @@
 
 #include "capture/session.h"
 #include "geometry/calibration.h"
+#include "pattern/colour_stripes.h"
 #include "pipeline/previews.h"
+#include "pipeline/reconstruct_colour.h"
 #include "util/error.h"
 #include "util/file_util.h"
 #include "util/image_io.h"
@@ -83,6 +85,14 @@ void WriteReport(const std::string& path, const ReconstructSummary& summary) {
   json.Add("camera_width", summary.camera_width).Add("camera_height", summary.camera_height);
   json.Add("decoded_pixels", summary.decoded_pixels).Add("filtered_pixels", summary.filtered_pixels);
   json.Add("points", summary.points);
+  if (summary.detected_edges > 0) {
+    json.Add("detected_edges", summary.detected_edges).Add("labelled_edges", summary.labelled_edges);
+  }
+  if (summary.has_colour_labels) {
+    json.Add("label_accuracy", summary.colour_labels.label_accuracy);
+    json.Add("wrong_label_rate", summary.colour_labels.wrong_label_rate);
+    json.Add("evaluated_edges", summary.colour_labels.evaluated);
+  }
   if (summary.has_truth) {
     const Evaluation& e = summary.evaluation;
     json.Add("lit_pixels", e.lit_pixels);
@@ -129,6 +139,8 @@ std::string ReconstructOptions::Check() const {
   STRIA_CHECK_OPTION_GE(view, 0);
   std::string violation = decode.Check();
   if (!violation.empty()) return "decode." + violation;
+  violation = colour.Check();
+  if (!violation.empty()) return "colour." + violation;
   violation = filter.Check();
   if (!violation.empty()) return "filter." + violation;
   violation = triangulate.Check();
@@ -139,6 +151,11 @@ std::string ReconstructOptions::Check() const {
 std::string ReconstructSummary::BriefReport() const {
   std::ostringstream out;
   out << "view " << view << ": " << decoded_pixels << " pixels decoded, " << points << " points";
+  if (detected_edges > 0) out << ", " << labelled_edges << " of " << detected_edges << " colour edges labelled";
+  if (has_colour_labels) {
+    out << "\n  colour labels against truth: " << Fixed(100 * colour_labels.label_accuracy, 2) << " % right, "
+        << Fixed(100 * colour_labels.wrong_label_rate, 3) << " % wrong";
+  }
   if (has_truth) {
     const Evaluation& e = evaluation;
     out << "\n  against truth: coverage " << Fixed(100 * e.coverage, 2) << " %";
@@ -170,9 +187,13 @@ ReconstructSummary Reconstruct(const std::string& session_folder, const std::str
 
   const Session session = Session::Open(session_folder);
   const SessionManifest& manifest = session.manifest();
+  if (manifest.patterns.family == kColourStripesFamily) {
+    return internal::ReconstructColourStripes(session, LoadCalibration(session, options), out_folder, options,
+                                              &WriteReport);
+  }
   if (manifest.patterns.family != "gray") {
     ThrowInputError(session_folder, "pattern family '" + manifest.patterns.family + "' cannot be reconstructed yet",
-                    "Stria reconstructs Gray-code sessions");
+                    "Stria reconstructs Gray-code and colour-stripe sessions");
   }
   const GrayCodeOptions code = GrayCodeOptionsFromSpec(manifest.patterns);
   const RigCalibration calibration = LoadCalibration(session, options);
@@ -243,7 +264,12 @@ ReconstructSummary Reconstruct(const std::string& session_folder, const std::str
 
   if (options.evaluate && !manifest.ground_truth.empty()) {
     StageTimer timer(&summary.stages, "evaluate");
-    const GroundTruth truth = ReadGroundTruth((fs::path(session_folder) / manifest.ground_truth).string());
+    // Multi-view sessions keep each view's truth in ground_truth/view_<k>/ (docs/session-format.md).
+    fs::path truth_folder = fs::path(session_folder) / manifest.ground_truth;
+    const fs::path view_truth = truth_folder / ("view_" + std::to_string(options.view));
+    std::error_code error;
+    if (fs::is_directory(view_truth, error)) truth_folder = view_truth;
+    const GroundTruth truth = ReadGroundTruth(truth_folder.string());
     summary.evaluation = EvaluateAgainstTruth(codes, depth, truth);
     summary.has_truth = true;
   }

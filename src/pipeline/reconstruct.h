@@ -5,6 +5,7 @@
 #include <string>
 
 #include "decode/code_filter.h"
+#include "decode/colour_stripe_decode.h"
 #include "decode/gray_decode.h"
 #include "pipeline/evaluate.h"
 #include "triangulate/triangulate.h"
@@ -13,6 +14,7 @@ namespace stria {
 
 struct ReconstructOptions {
   GrayDecodeOptions decode;
+  ColourStripeDecodeOptions colour;  // colour-stripe sessions (decode/colour_stripe_decode.h)
   CodeFilterOptions filter;     // removes mixed pixels at edges (decode/code_filter.h)
   bool skip_filter = false;
   TriangulateOptions triangulate;
@@ -39,6 +41,11 @@ struct ReconstructSummary {
   std::vector<StageTime> stages;
   bool has_truth = false;
   Evaluation evaluation;     // against ground truth, when has_truth
+  // Colour-stripe sessions: edges detected and labelled; with truth, label_accuracy and wrong_label_rate.
+  int detected_edges = 0;
+  int labelled_edges = 0;
+  bool has_colour_labels = false;
+  ColourLabelStats colour_labels;
   bool has_plane_fit = false;
   PlaneFit plane_fit;        // when fit_plane
   std::string out_folder;

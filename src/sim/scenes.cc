@@ -6,6 +6,7 @@
 #include <limits>
 
 #include "geometry/rigid3.h"
+#include "geometry/turntable.h"
 #include "util/error.h"
 
 namespace stria {
@@ -23,6 +24,7 @@ constexpr double kBoxYawDeg = 35;    // about y: shows the +x face
 constexpr double kBoxPitchDeg = 25;  // about x: shows the top (-y) face
 constexpr double kStepHeightPerWidth = 0.25;
 constexpr double kDefaultMeshSizeMm = 150;
+constexpr double kDefaultBarWidthMm = 25;
 // Faces are grown by this much across their edges so that no ray slips between two faces that share an edge.
 constexpr double kEdgeToleranceMm = 1e-7;
 constexpr double kSphereChordErrorMm = 0.01;  // of the tessellated sphere written for output
@@ -89,6 +91,30 @@ void AddStep(const SimSceneOptions& options, Scene* scene) {
   }
   const Rigid3d camera_from_plate(PlateRotation(options), Eigen::Vector3d(0, 0, options.distance_mm));
   for (const SceneFace& face : local) scene->faces.push_back(TransformFace(face, camera_from_plate));
+}
+
+// The chessboard: one white face for the board and its margin, and the black squares 1e-4 mm in front of it
+// (toward the camera), so that a ray tests half as many faces as with one face per square. The offset moves a
+// corner's image by less than 1e-6 px and shadows a sliver of 1e-4 mm beside the black squares.
+constexpr double kBoardBlackOffsetMm = 1e-4;
+
+void AddBoard(const SimSceneOptions& options, Scene* scene) {
+  const double s = options.board_square_mm;
+  const Eigen::Vector3d toward_camera = -Eigen::Vector3d::UnitZ();
+  std::vector<SceneFace> local;
+  // White: the squares span [-s, cols s] x [-s, rows s]; the margin adds one square on every side.
+  const double x0 = -2 * s, x1 = (options.board_cols + 1) * s, y0 = -2 * s, y1 = (options.board_rows + 1) * s;
+  local.push_back(Rectangle(Eigen::Vector3d((x0 + x1) / 2, (y0 + y1) / 2, 0), Eigen::Vector3d((x1 - x0) / 2, 0, 0),
+                            Eigen::Vector3d(0, (y1 - y0) / 2, 0), toward_camera, 1, options.albedo));
+  for (int b = -1; b < options.board_rows; ++b) {
+    for (int a = -1; a < options.board_cols; ++a) {
+      if ((a + b) % 2 != 0) continue;  // white
+      local.push_back(Rectangle(Eigen::Vector3d((a + 0.5) * s, (b + 0.5) * s, -kBoardBlackOffsetMm),
+                                Eigen::Vector3d(s / 2, 0, 0), Eigen::Vector3d(0, s / 2, 0), toward_camera, 1,
+                                options.board_black_albedo));
+    }
+  }
+  for (const SceneFace& face : local) scene->faces.push_back(TransformFace(face, options.camera_from_board));
 }
 
 void AddGroove(const SimSceneOptions& options, Scene* scene) {
@@ -160,12 +186,64 @@ int NextSurfaceId(const Scene& scene) {
   return id + 1;
 }
 
+// Turns the object about the turntable axis and puts it on the turntable's disc.
+void AddTurntable(const SimSceneOptions& options, Scene* scene) {
+  const Eigen::Vector3d& point = options.turntable_point_mm;
+  const Eigen::Vector3d axis = options.turntable_axis.normalized();
+  const Eigen::Matrix3d rotation = AxisAngle(axis, options.turntable_deg * kDegToRad);
+  const Rigid3d turned(rotation, point - rotation * point);
+  for (SceneFace& face : scene->faces) face = TransformFace(face, turned);
+  for (SceneSphere& sphere : scene->spheres) sphere.center = turned * sphere.center;
+  if (!scene->mesh.faces.empty()) {
+    scene->mesh.Transform(turned);
+    scene->mesh_bvh = Bvh(scene->mesh);
+  }
+  // The disc: at the object's lowest point along the axis, wide enough to stand on.
+  double lowest = std::numeric_limits<double>::infinity();
+  double radius = 0;
+  const auto extend = [&](const Eigen::Vector3d& x, double r) {
+    const Eigen::Vector3d offset = x - point;
+    const double height = offset.dot(axis);
+    lowest = std::min(lowest, height - r);
+    radius = std::max(radius, (offset - height * axis).norm() + r);
+  };
+  for (const SceneFace& face : scene->faces) {
+    for (const Eigen::Vector3d& corner : face.corners) extend(corner, 0);
+  }
+  for (const SceneSphere& sphere : scene->spheres) extend(sphere.center, sphere.radius);
+  for (const Eigen::Vector3d& vertex : scene->mesh.vertices) extend(vertex, 0);
+  const Rigid3d camera_from_turntable = CameraFromTurntable(TurntableAxis{point, axis}, 0);
+  constexpr int kDiscSides = 64;
+  std::vector<Eigen::Vector3d> corners;
+  for (int i = 0; i < kDiscSides; ++i) {
+    const double angle = 2 * kPi * i / kDiscSides;
+    corners.push_back(camera_from_turntable *
+                      Eigen::Vector3d(1.3 * radius * std::cos(angle), 1.3 * radius * std::sin(angle), lowest));
+  }
+  scene->faces.push_back(MakeFace(corners, NextSurfaceId(*scene), options.turntable_albedo));
+}
+
 void AddBackdrop(const SimSceneOptions& options, Scene* scene) {
   const double depth = options.distance_mm + options.backdrop_distance_mm;
   const double half = kBackdropSizePerDepth * depth / 2;
   scene->faces.push_back(Rectangle(Eigen::Vector3d(0, 0, depth), Eigen::Vector3d(half, 0, 0),
                                    Eigen::Vector3d(0, half, 0), -Eigen::Vector3d::UnitZ(), NextSurfaceId(*scene),
                                    options.backdrop_albedo));
+  scene->backdrop_surface_id = scene->faces.back().surface_id;
+}
+
+// The thin bar: a vertical prism of square section (side s), its front face at z = D, height D.
+void AddBar(const SimSceneOptions& options, Scene* scene) {
+  const double half = (options.size_mm > 0 ? options.size_mm : kDefaultBarWidthMm) / 2;
+  const double d = options.distance_mm;
+  const Eigen::Vector3d along_y(0, d / 2, 0);
+  const Eigen::Vector3d center(0, 0, d + half);
+  int id = 1;
+  for (const Eigen::Vector3d& normal : {Eigen::Vector3d(0, 0, -1), Eigen::Vector3d(1, 0, 0),
+                                        Eigen::Vector3d(-1, 0, 0), Eigen::Vector3d(0, 0, 1)}) {
+    const Eigen::Vector3d across = normal.z() != 0 ? Eigen::Vector3d(half, 0, 0) : Eigen::Vector3d(0, 0, half);
+    scene->faces.push_back(Rectangle(center + half * normal, across, along_y, normal, id++, options.albedo));
+  }
 }
 
 std::optional<double> IntersectFace(const SceneFace& face, const Ray& ray, double t_min, double t_max) {
@@ -352,14 +430,20 @@ Scene BuildScene(const SimSceneOptions& options) {
     sphere.surface_id = 1;
     sphere.albedo = options.albedo;
     scene.spheres.push_back(sphere);
+  } else if (name == "bar") {
+    AddBar(options, &scene);
   } else if (name == "box") {
     AddBox(options, &scene);
+  } else if (name == "board") {
+    AddBoard(options, &scene);
   } else if (name == "bunny" || name == "mesh") {
     AddMesh(options, &scene);
   } else {
     STRIA_CHECK(false) << "unknown scene " << name << " (options not checked)";
   }
   const bool object = name == "sphere" || name == "box" || name == "bunny" || name == "mesh";
+  if (name == "bar") AddBackdrop(options, &scene);  // an occluder needs something to occlude
+  if (object && options.turntable) AddTurntable(options, &scene);
   if (object && options.backdrop) AddBackdrop(options, &scene);
   return scene;
 }

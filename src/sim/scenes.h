@@ -58,6 +58,7 @@ class Scene {
   Bvh mesh_bvh;       // over `mesh`
   int mesh_surface_id = 0;
   double mesh_albedo = 1;
+  int backdrop_surface_id = 0;  // the backdrop's surface id, 0 without a backdrop
 
   // The closest surface hit with t in (t_min, t_max).
   std::optional<SceneHit> Intersect(const Ray& ray, double t_min, double t_max) const;

@@ -37,7 +37,7 @@ constexpr const char* kDeviceId = "sim";
 constexpr const char* kTruthFolder = "ground_truth";
 
 bool IsKnownScene(const std::string& name) {
-  for (const char* known : {"plane", "sphere", "box", "step", "vgroove", "bunny", "mesh"}) {
+  for (const char* known : {"plane", "sphere", "box", "step", "vgroove", "bunny", "mesh", "board", "bar"}) {
     if (name == known) return true;
   }
   return false;
@@ -242,11 +242,35 @@ LensModel ScaleLens(LensModel lens, double scale) {
   return lens;
 }
 
+bool IsUnitColour(const Eigen::Vector3d& rgb) {
+  return rgb.allFinite() && rgb.minCoeff() >= 0 && rgb.maxCoeff() <= 1;
+}
+
+// The texture's reflectance factor at camera-frame point (x, y), in [1 - contrast, 1].
+double TextureFactor(const SimSceneOptions& scene, const Eigen::Vector3d& point) {
+  if (scene.texture == "none") return 1.0;
+  const double x = point.x() / scene.texture_period_mm;
+  const double y = point.y() / scene.texture_period_mm;
+  const double fx = std::floor(x), fy = std::floor(y);
+  if (scene.texture == "checker") {
+    return (static_cast<int64_t>(fx) + static_cast<int64_t>(fy)) % 2 != 0 ? 1.0 - scene.texture_contrast : 1.0;
+  }
+  const auto level = [&](double i, double j) {  // uniform in [0, 1) per grid node
+    const uint64_t key = SplitMix64(SplitMix64(scene.texture_seed ^ static_cast<uint64_t>(static_cast<int64_t>(i))) ^
+                                    (static_cast<uint64_t>(static_cast<int64_t>(j)) * 0x9E3779B97F4A7C15ull));
+    return static_cast<double>(key >> 11) / 9007199254740992.0;
+  };
+  const double ax = x - fx, ay = y - fy;
+  const double value = (1 - ay) * ((1 - ax) * level(fx, fy) + ax * level(fx + 1, fy)) +
+                       ay * ((1 - ax) * level(fx, fy + 1) + ax * level(fx + 1, fy + 1));
+  return 1.0 - scene.texture_contrast * value;
+}
+
 }  // namespace
 
 std::string SimSceneOptions::Check() const {
   STRIA_CHECK_OPTION(IsKnownScene(name),
-                     "name = " + name + "; must be plane, sphere, box, step, vgroove, bunny or mesh");
+                     "name = " + name + "; must be plane, sphere, box, step, vgroove, bunny, mesh, board or bar");
   STRIA_CHECK_OPTION(name != "mesh" || !mesh_path.empty(), "mesh_path is empty; the mesh scene needs a mesh file");
   STRIA_CHECK_OPTION_GE(mesh_scale, 0.0);
   STRIA_CHECK_OPTION_GT(distance_mm, 0.0);
@@ -260,8 +284,36 @@ std::string SimSceneOptions::Check() const {
   STRIA_CHECK_OPTION_GT(backdrop_distance_mm, 0.0);
   STRIA_CHECK_OPTION_GE(backdrop_albedo, 0.0);
   STRIA_CHECK_OPTION_LE(backdrop_albedo, 1.0);
+  STRIA_CHECK_OPTION(IsUnitColour(albedo_rgb), "albedo_rgb has an entry outside [0, 1]");
+  STRIA_CHECK_OPTION(IsUnitColour(backdrop_albedo_rgb), "backdrop_albedo_rgb has an entry outside [0, 1]");
+  for (const Eigen::Vector3d& rgb : surface_albedo_rgb) {
+    STRIA_CHECK_OPTION(IsUnitColour(rgb), "surface_albedo_rgb has an entry outside [0, 1]");
+  }
+  STRIA_CHECK_OPTION(texture == "none" || texture == "checker" || texture == "noise",
+                     "texture = " + texture + "; must be none, checker or noise");
+  STRIA_CHECK_OPTION_GT(texture_period_mm, 0.0);
+  STRIA_CHECK_OPTION_GE(texture_contrast, 0.0);
+  STRIA_CHECK_OPTION_LE(texture_contrast, 1.0);
+  if (turntable) {
+    STRIA_CHECK_OPTION(name == "sphere" || name == "box" || name == "bunny" || name == "mesh",
+                       "turntable is set for scene " + name + "; only objects (sphere, box, bunny, mesh) turn");
+    STRIA_CHECK_OPTION(std::isfinite(turntable_deg), "turntable_deg is not finite");
+    STRIA_CHECK_OPTION(turntable_point_mm.allFinite(), "turntable_point_mm is not finite");
+    STRIA_CHECK_OPTION(turntable_axis.allFinite() && turntable_axis.norm() > 0,
+                       "turntable_axis is zero or not finite; give the axis direction as a non-zero vector");
+    STRIA_CHECK_OPTION_GE(turntable_albedo, 0.0);
+    STRIA_CHECK_OPTION_LE(turntable_albedo, 1.0);
+  }
   if (name == "sphere" || name == "box") {
     STRIA_CHECK_OPTION_LT(size_mm, distance_mm);
+  }
+  if (name == "board") {
+    STRIA_CHECK_OPTION_GE(board_cols, 2);
+    STRIA_CHECK_OPTION_GE(board_rows, 2);
+    STRIA_CHECK_OPTION_GT(board_square_mm, 0.0);
+    STRIA_CHECK_OPTION_GE(board_black_albedo, 0.0);
+    STRIA_CHECK_OPTION_LT(board_black_albedo, albedo);
+    STRIA_CHECK_OPTION_GT(camera_from_board.translation.z(), 0.0);
   }
   if (name == "step") {
     const double step_width_mm = size_mm > 0 ? size_mm : kDefaultStepWidthMm;
@@ -283,6 +335,8 @@ std::string SimPhotometryOptions::Check() const {
                      "bit_depth = " + std::to_string(bit_depth) + "; must be 8 or 16");
   STRIA_CHECK_OPTION_GE(supersampling, 1);
   STRIA_CHECK_OPTION_LE(supersampling, kMaxSupersampling);
+  STRIA_CHECK_OPTION(camera_response.allFinite() && camera_response.minCoeff() >= 0,
+                     "camera_response has a negative or non-finite entry");
   return {};
 }
 
@@ -363,6 +417,18 @@ SimRig::SimRig(const SimRigOptions& options) : options_(options) {
   samples_.reserve(static_cast<size_t>(width) * height * per_pixel);
   AdviseHugePages(samples_.data(), samples_.capacity() * sizeof(Sample));
   samples_.resize(samples_.capacity());
+  sample_surface_.assign(samples_.size(), 0);
+  const bool textured = options_.scene.texture != "none";
+  int max_surface = scene_->backdrop_surface_id;
+  for (const ScenePrimitive& primitive : truth_.primitives) max_surface = std::max(max_surface, primitive.surface_id);
+  max_surface = std::max(max_surface, scene_->mesh_surface_id);
+  surface_rgb_.assign(static_cast<size_t>(max_surface) + 1, options_.scene.albedo_rgb.cast<float>());
+  if (scene_->backdrop_surface_id > 0) {
+    surface_rgb_[static_cast<size_t>(scene_->backdrop_surface_id)] = options_.scene.backdrop_albedo_rgb.cast<float>();
+  }
+  for (size_t i = 0; i < options_.scene.surface_albedo_rgb.size() && i + 1 < surface_rgb_.size(); ++i) {
+    surface_rgb_[i + 1] = options_.scene.surface_albedo_rgb[i].cast<float>();
+  }
 
   std::atomic<int> failed_row{-1};
 #pragma omp parallel for schedule(dynamic, 2) num_threads(NumThreads(options_.threads))
@@ -401,12 +467,15 @@ SimRig::SimRig(const SimRigOptions& options) : options_(options) {
             max_z = std::max(max_z, trace.point.z());
           }
           const bool seen = trace.label != TruthLabel::kBackground;
+          const double albedo = textured && seen ? trace.albedo * TextureFactor(options_.scene, trace.point)
+                                                 : trace.albedo;
           sample->u = static_cast<float>(trace.projector_pixel.x());
           sample->v = static_cast<float>(trace.projector_pixel.y());
           sample->lit_gain = trace.label == TruthLabel::kLit
-                                 ? static_cast<float>(trace.albedo * lit_scale * trace.projector_cosine)
+                                 ? static_cast<float>(albedo * lit_scale * trace.projector_cosine)
                                  : 0.0f;
-          sample->ambient_gain = seen ? static_cast<float>(trace.albedo * ambient) : 0.0f;
+          sample->ambient_gain = seen ? static_cast<float>(albedo * ambient) : 0.0f;
+          sample_surface_[static_cast<size_t>(sample - samples_.data())] = static_cast<uint16_t>(trace.surface_id);
         }
       }
       if (!centre_is_subsample &&
@@ -439,6 +508,7 @@ SimRig::SimRig(const SimRigOptions& options) : options_(options) {
 }
 
 cv::Mat SimRig::Render(const cv::Mat& projector_image, int frame_index) const {
+  if (!projector_image.empty() && projector_image.type() == CV_8UC3) return RenderColour(projector_image, frame_index);
   const SimPhotometryOptions& photometry = options_.photometry;
   const LensModel& projector = options_.rig.projector;
   // Linear projector light, blurred, with a one-pixel replicated border so that lookups need no clamping.
@@ -527,6 +597,99 @@ cv::Mat SimRig::Render(const cv::Mat& projector_image, int frame_index) const {
   return image;
 }
 
+cv::Mat SimRig::RenderColour(const cv::Mat& projector_image, int frame_index) const {
+  const SimPhotometryOptions& photometry = options_.photometry;
+  const LensModel& projector = options_.rig.projector;
+  STRIA_CHECK_EQ(projector_image.type(), CV_8UC3);
+  STRIA_CHECK(projector_image.cols == projector.width && projector_image.rows == projector.height)
+      << "projector image " << projector_image.cols << "x" << projector_image.rows << ", projector "
+      << projector.width << "x" << projector.height;
+  // Linear light of the projector's primaries (red, green, blue), blurred and padded as in Render.
+  cv::Mat bgr[3];
+  cv::split(projector_image, bgr);
+  cv::Mat light[3];
+  for (int p = 0; p < 3; ++p) {
+    light[p].create(projector.height + 2, projector.width + 2, CV_32FC1);
+    cv::Mat interior = light[p](cv::Rect(1, 1, projector.width, projector.height));
+    bgr[2 - p].convertTo(interior, CV_32F, 1.0 / 255.0);
+    if (photometry.projector_defocus_px > 0) {
+      cv::GaussianBlur(interior, interior, cv::Size(), photometry.projector_defocus_px,
+                       photometry.projector_defocus_px, cv::BORDER_CONSTANT | cv::BORDER_ISOLATED);
+    }
+    ReplicateBorder(&light[p]);
+  }
+  const PaddedImage lookup[3] = {PaddedImage(light[0]), PaddedImage(light[1]), PaddedImage(light[2])};
+  const Eigen::Matrix3f response = photometry.camera_response.cast<float>();
+  const int width = options_.rig.camera.width;
+  const int height = options_.rig.camera.height;
+  const int per_pixel = photometry.supersampling * photometry.supersampling;
+  const float inverse_count = 1.0f / static_cast<float>(per_pixel);
+  const int threads = NumThreads(options_.threads);
+
+  // Linear radiance per camera channel (red, green, blue planes).
+  cv::Mat linear[3];
+  for (cv::Mat& plane : linear) plane.create(height, width, CV_32FC1);
+#pragma omp parallel for schedule(static) num_threads(threads)
+  for (int row = 0; row < height; ++row) {
+    const size_t first = static_cast<size_t>(row) * width * per_pixel;
+    const Sample* sample = &samples_[first];
+    const uint16_t* surface = &sample_surface_[first];
+    float* out[3] = {linear[0].ptr<float>(row), linear[1].ptr<float>(row), linear[2].ptr<float>(row)};
+    for (int col = 0; col < width; ++col) {
+      Eigen::Vector3f sum = Eigen::Vector3f::Zero();
+      for (int k = 0; k < per_pixel; ++k, ++sample, ++surface) {
+        Eigen::Vector3f radiance = Eigen::Vector3f::Constant(sample->ambient_gain);
+        if (sample->lit_gain > 0) {
+          const Eigen::Vector3f primaries(lookup[0].Bilinear(sample->u, sample->v),
+                                          lookup[1].Bilinear(sample->u, sample->v),
+                                          lookup[2].Bilinear(sample->u, sample->v));
+          radiance += sample->lit_gain * (response * primaries);
+        }
+        sum += radiance.cwiseProduct(surface_rgb_[*surface]);
+      }
+      for (int c = 0; c < 3; ++c) out[c][col] = sum[c] * inverse_count;
+    }
+  }
+  if (photometry.camera_defocus_px > 0) {
+    for (cv::Mat& plane : linear) {
+      cv::GaussianBlur(plane, plane, cv::Size(), photometry.camera_defocus_px, photometry.camera_defocus_px,
+                       cv::BORDER_REPLICATE);
+    }
+  }
+  // Gamma, noise (its own draw per channel), clamping and quantisation, into BGR.
+  const bool sixteen = photometry.bit_depth == 16;
+  const float full_scale = sixteen ? 65535.0f : 255.0f;
+  const float inverse_gamma = static_cast<float>(1.0 / photometry.camera_gamma);
+  const float sigma = static_cast<float>(photometry.noise_sigma);
+  const uint64_t pairs_per_row = static_cast<uint64_t>(width + 1) / 2;
+  cv::Mat image(height, width, sixteen ? CV_16UC3 : CV_8UC3);
+  for (int c = 0; c < 3; ++c) {
+    const uint64_t channel_key = SplitMix64(SplitMix64(SplitMix64(options_.seed) ^ static_cast<uint64_t>(frame_index)) ^
+                                            (0xC0105ull + static_cast<uint64_t>(c)));
+    const int bgr_index = 2 - c;
+#pragma omp parallel for schedule(static) num_threads(threads)
+    for (int row = 0; row < height; ++row) {
+      const float* in = linear[c].ptr<float>(row);
+      for (int col = 0; col < width; col += 2) {
+        float noise[2] = {0, 0};
+        if (sigma > 0) GaussianPair(channel_key + static_cast<uint64_t>(row) * pairs_per_row + col / 2, noise);
+        for (int k = 0; k < 2 && col + k < width; ++k) {
+          float value = std::max(0.0f, in[col + k]);
+          if (photometry.camera_gamma != 1.0) value = std::pow(value, inverse_gamma);
+          value += sigma * noise[k];
+          const int level = static_cast<int>(std::clamp(value, 0.0f, 1.0f) * full_scale + 0.5f);
+          if (sixteen) {
+            image.ptr<uint16_t>(row)[3 * (col + k) + bgr_index] = static_cast<uint16_t>(level);
+          } else {
+            image.ptr<uint8_t>(row)[3 * (col + k) + bgr_index] = static_cast<uint8_t>(level);
+          }
+        }
+      }
+    }
+  }
+  return image;
+}
+
 SimRayTrace SimRig::TracePixel(const Eigen::Vector2d& camera_pixel) const {
   SimRayTrace trace;
   if (!Trace(MakeContext(*scene_, options_.rig, projector_max_radius_), camera_pixel, nullptr, nullptr, &trace)) {
@@ -556,7 +719,7 @@ void SimulateSession(const SimRigOptions& options, const PatternSequenceSpec& pa
   manifest.camera.width = camera.width;
   manifest.camera.height = camera.height;
   manifest.camera.bit_depth = options.photometry.bit_depth;
-  manifest.camera.channels = 1;
+  manifest.camera.channels = first.channels() == 3 ? 3 : 1;  // colour patterns give an RGB camera
   manifest.projector.id = kDeviceId;
   manifest.projector.width = projector.width;
   manifest.projector.height = projector.height;

@@ -35,11 +35,20 @@ class Scene;  // sim/scenes.h
 //  bunny    Debian glmark2-data's bunny.obj (mesh_path overrides the path), turned upright (the file is y-up,
 //           the camera y-down) facing the camera, largest extent size_mm (default 150) or mesh_scale mm/unit.
 //  mesh     the mesh at mesh_path in its own axes (taken as camera axes), scaled like the bunny.
+//  bar      a thin vertical bar (square section of side size_mm, default 25, height D) with its front face
+//           fronto-parallel at distance D and faces toward the camera and +x: an occluder whose stripes reach the
+//           camera out of order (it stands before the backdrop, which it needs; backdrop is forced on).
+//  board    a planar chessboard of (board_cols + 1) x (board_rows + 1) squares of board_square_mm with a white
+//           margin one square wide, at camera_from_board (distance_mm and the tilts are not used). Board frame:
+//           origin at the top-left inner corner, x along a row of inner corners, y down the board, z into it
+//           (the printed side faces -z); inner corner (i, j) is at (i s, j s, 0). White squares and the margin
+//           have `albedo`, black squares board_black_albedo (raised 1e-4 mm toward the camera, see scenes.cc); the
+//           whole board is surface 1.
 // Objects (sphere, box, bunny, mesh) stand before a fronto-parallel backdrop when `backdrop` is set. Surface ids
 // number the faces (every planar face its own id), spheres and the mesh from 1 in the order above; the backdrop
 // comes last.
 struct SimSceneOptions {
-  // "plane", "sphere", "box", "step", "vgroove", "bunny" (Debian glmark2-data's bunny.obj), or "mesh".
+  // "plane", "sphere", "box", "step", "vgroove", "bunny" (Debian glmark2-data's bunny.obj), "mesh" or "board".
   std::string name = "plane";
   std::string mesh_path;     // for "mesh" (PLY, OBJ or STL); for "bunny", overrides the Debian path
   double mesh_scale = 0;     // mm per mesh unit; 0 = scale the mesh so its largest extent is size_mm
@@ -51,6 +60,36 @@ struct SimSceneOptions {
   bool backdrop = true;      // a flat wall behind objects (sphere, box, bunny, mesh), so shadows are visible
   double backdrop_distance_mm = 150;  // behind the object's centre
   double backdrop_albedo = 0.6;
+  // Colour (RGB renders only; grey renders use albedo and backdrop_albedo as they are): per-channel (red, green,
+  // blue) factors in [0, 1] multiplying the reflectance of the object's surfaces and of the backdrop;
+  // surface_albedo_rgb[i], when given, replaces them for surface id i + 1.
+  Eigen::Vector3d albedo_rgb = Eigen::Vector3d::Ones();
+  Eigen::Vector3d backdrop_albedo_rgb = Eigen::Vector3d::Ones();
+  std::vector<Eigen::Vector3d> surface_albedo_rgb;
+  // Texture (grey and RGB renders): every surface's reflectance is multiplied by a factor in
+  // [1 - texture_contrast, 1] that varies over the hit point's camera-frame (x, y): "checker" (squares of
+  // texture_period_mm, dark where floor(x / p) + floor(y / p) is odd), "noise" (value noise: random levels on a
+  // grid of texture_period_mm, bilinearly interpolated, drawn from texture_seed) or "none".
+  std::string texture = "none";
+  double texture_period_mm = 10;
+  double texture_contrast = 0.5;
+  uint64_t texture_seed = 7;
+  // board: inner corners per row and per column, square side, pose and the albedo of its black squares.
+  int board_cols = 9;
+  int board_rows = 7;
+  double board_square_mm = 20;
+  double board_black_albedo = 0.05;
+  Rigid3d camera_from_board = Rigid3d(Eigen::Matrix3d::Identity(), Eigen::Vector3d(-80, -60, 500));
+  // Turntable (multi-view sessions, sim/turntable.h): objects only (sphere, box, bunny, mesh). The object (not the
+  // backdrop) is turned by turntable_deg, right-handed about the axis through turntable_point_mm along
+  // turntable_axis (camera frame), and stands on a flat disc (its surface id after the object's, before the
+  // backdrop's) perpendicular to the axis at the object's lowest point along it, of radius 1.3 times the
+  // object's largest distance from the axis.
+  bool turntable = false;
+  double turntable_deg = 0;
+  Eigen::Vector3d turntable_point_mm = Eigen::Vector3d(0, 0, 500);  // (0, 0, distance_mm) turns it in place
+  Eigen::Vector3d turntable_axis = Eigen::Vector3d(0, -1, 0);        // non-zero; default: up in the image
+  double turntable_albedo = 0.5;                                     // the disc's reflectance, [0, 1]
 
   std::string Check() const;
 };
@@ -64,6 +103,9 @@ struct SimPhotometryOptions {
   double camera_defocus_px = 0.0;    // Gaussian blur sigma of the camera image, camera pixels
   int bit_depth = 8;                 // 8 or 16
   int supersampling = 2;             // rays per pixel per axis (2 = 4 rays a pixel)
+  // RGB renders: camera channel c's response to projector primary p (rows camera red, green, blue; columns
+  // projector red, green, blue), entries >= 0; off-diagonal entries are colour cross-talk. Identity = none.
+  Eigen::Matrix3d camera_response = Eigen::Matrix3d::Identity();
 
   std::string Check() const;
 };
@@ -125,6 +167,10 @@ class SimRig {
   // The camera image of the scene under `projector_image` (CV_8UC1 of the projector's size, or empty for
   // projector off; another size or type is a caller bug): CV_8UC1 or CV_16UC1. `frame_index` selects the noise
   // draw: the same index gives the same image. Thread-safe.
+  // A CV_8UC3 (BGR) projector image gives an RGB camera image, CV_8UC3 or CV_16UC3 (BGR): camera channel c sees
+  // rgb_c (ambient + projector_intensity n . l sum_p camera_response(c, p) P_p(u, v)), with rgb_c the albedo
+  // times the surface's albedo_rgb factor and P_p the projector's primary p (linear, blurred, bilinear as above);
+  // each channel gets its own noise draw.
   cv::Mat Render(const cv::Mat& projector_image, int frame_index) const;
 
   // Traces the camera ray through `camera_pixel` (any sub-pixel position) as the constructor does: the same
@@ -145,6 +191,9 @@ class SimRig {
     Sample() {}          // uninitialised: the constructor writes every sample (on the thread that uses it)
   };
   std::vector<Sample> samples_;  // per camera pixel (row-major), per subsample
+  std::vector<uint16_t> sample_surface_;  // surface id per sample (0 background), for RGB renders
+  std::vector<Eigen::Vector3f> surface_rgb_;  // albedo_rgb factor per surface id
+  cv::Mat RenderColour(const cv::Mat& projector_image, int frame_index) const;
 };
 
 // Renders every pattern of `patterns` (pattern i with noise draw i) and writes a session to `folder`
