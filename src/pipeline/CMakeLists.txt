@@ -1,5 +1,5 @@
 stria_add_library(pipeline
-  SRCS evaluate.cc import.cc previews.cc reconstruct.cc reconstruct_colour.cc
+  SRCS evaluate.cc import.cc previews.cc reconstruct.cc reconstruct_colour.cc turntable_scan.cc
   PUBLIC_LINK_LIBS stria_triangulate stria_decode stria_sim stria_capture stria_geometry stria_util
   PRIVATE_LINK_LIBS opencv_imgproc)
 

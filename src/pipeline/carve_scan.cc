@@ -9,6 +9,7 @@
 #include "capture/session.h"
 #include "geometry/calibration.h"
 #include "geometry/turntable.h"
+#include "pipeline/turntable_scan.h"
 #include "sim/ground_truth.h"
 #include "util/error.h"
 #include "util/file_util.h"
@@ -102,39 +103,13 @@ CarveScanSummary CarveScan(const std::string& path, const std::string& out_folde
   const auto start = std::chrono::steady_clock::now();
   CarveScanSummary summary;
   summary.out_folder = out_folder;
-  // Resolve the session and the reconstruction folder.
-  fs::path session_folder = path, reconstruction = options.reconstruction;
-  if (!IsFile(fs::path(path) / kManifestName)) {
-    if (IsFile(fs::path(path).parent_path() / kManifestName)) {
-      session_folder = fs::path(path).parent_path();
-      if (reconstruction.empty()) reconstruction = path;
-    } else {
-      ThrowInputError(path, "is neither a session (no session.yaml) nor a reconstruction inside one",
-                      "Give the session folder or its reconstruction folder");
-    }
-  }
-  if (reconstruction.empty()) reconstruction = session_folder / "reconstruction";
-  summary.session = session_folder.string();
-  summary.reconstruction = reconstruction.string();
-
   LogHeading("carve");
-  const Session session = Session::Open(session_folder.string());
-  const SessionManifest& manifest = session.manifest();
-  if (!manifest.turntable.known) {
-    ThrowInputError((session_folder / kManifestName).string(),
-                    "has no turntable axis, so the poses of its views are unknown",
-                    "Record on a calibrated turntable (stria simulate --views N does), or add the turntable key "
-                    "(docs/session-format.md)");
-  }
-  const TurntableAxis axis{Eigen::Vector3d(manifest.turntable.point_mm), Eigen::Vector3d(manifest.turntable.axis)};
-  ReconstructOptions reconstruct = options.reconstruct;
-  if (manifest.calibration.empty() && reconstruct.calibration_path.empty()) {
-    ThrowInputError(session_folder.string(), "the session records no calibration",
-                    "Record the rig's calibration with the session");
-  }
-  const RigCalibration rig = ReadCalibration(
-      reconstruct.calibration_path.empty() ? (session_folder / manifest.calibration).string()
-                                           : reconstruct.calibration_path);
+  const TurntableScan scan = OpenTurntableScan(path, options.reconstruction, options.reconstruct);
+  const fs::path session_folder = scan.session_folder;
+  const SessionManifest& manifest = scan.manifest;
+  const RigCalibration& rig = scan.rig;
+  summary.session = scan.session_folder;
+  summary.reconstruction = scan.reconstruction;
 
   CarveOptions carve = options.carve;
   if (options.auto_box) {
@@ -146,34 +121,9 @@ CarveScanSummary CarveScan(const std::string& path, const std::string& out_folde
   ThrowIfInvalid(carve, "CarveOptions");
 
   std::vector<CarveView> views;
-  for (const int k : session.Views()) {
-    double angle = 0;
-    for (const FrameRecord& frame : manifest.frames) {
-      if (frame.view == k) {
-        angle = frame.turntable_deg;
-        break;
-      }
-    }
-    const fs::path view_folder = reconstruction / ("view_" + std::to_string(k));
-    const fs::path depth_path = view_folder / "depth.tiff";
-    if (!IsFile(depth_path)) {
-      STRIA_LOG(Info) << "view " << k << " has no reconstruction in " << view_folder.string() << "; reconstructing";
-      reconstruct.view = k;
-      Reconstruct(session_folder.string(), view_folder.string(), reconstruct);
-    }
-    CarveView view;
-    view.view = k;
-    view.camera_from_turntable = CameraFromTurntable(axis, angle);
-    view.depth = ReadImage(depth_path.string());
-    if (view.depth.type() != CV_32FC1) {
-      ThrowInputError(depth_path.string(), "is not a float32 depth map", "Reconstruct the view again");
-    }
-    int decoded = 0;
-    for (int y = 0; y < view.depth.rows; ++y) {
-      for (int x = 0; x < view.depth.cols; ++x) decoded += std::isfinite(view.depth.at<float>(y, x)) ? 1 : 0;
-    }
-    (decoded > 0 ? summary.views : summary.views_without_points).push_back(k);
-    views.push_back(std::move(view));
+  for (const TurntableView& view : scan.views) {
+    (view.decoded_pixels > 0 ? summary.views : summary.views_without_points).push_back(view.view);
+    views.push_back({view.view, view.camera_from_turntable, view.depth});
   }
 
   const CarveOctree octree = CarveWithOctree(rig, views, carve, &summary.stats);

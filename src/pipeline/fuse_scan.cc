@@ -10,6 +10,7 @@
 #include "capture/session.h"
 #include "geometry/calibration.h"
 #include "geometry/turntable.h"
+#include "pipeline/turntable_scan.h"
 #include "sim/ground_truth.h"
 #include "triangulate/triangulate.h"
 #include "util/error.h"
@@ -98,67 +99,26 @@ FuseScanSummary FuseScan(const std::string& path, const std::string& out_folder,
   const auto start = std::chrono::steady_clock::now();
   FuseScanSummary summary;
   summary.out_folder = out_folder;
-  fs::path session_folder = path, reconstruction = options.reconstruction;
-  if (!IsFile(fs::path(path) / kManifestName)) {
-    if (IsFile(fs::path(path).parent_path() / kManifestName)) {
-      session_folder = fs::path(path).parent_path();
-      if (reconstruction.empty()) reconstruction = path;
-    } else {
-      ThrowInputError(path, "is neither a session (no session.yaml) nor a reconstruction inside one",
-                      "Give the session folder or its reconstruction folder");
-    }
-  }
-  if (reconstruction.empty()) reconstruction = session_folder / "reconstruction";
-  summary.session = session_folder.string();
-  summary.reconstruction = reconstruction.string();
+  const TurntableScan scan = OpenTurntableScan(path, options.reconstruction, options.reconstruct);
+  const fs::path session_folder = scan.session_folder;
+  const SessionManifest& manifest = scan.manifest;
+  const RigCalibration& rig = scan.rig;
+  summary.session = scan.session_folder;
+  summary.reconstruction = scan.reconstruction;
+  const cv::Mat rays = CachedCameraRayTable(rig.camera);
 
-  const Session session = Session::Open(session_folder.string());
-  const SessionManifest& manifest = session.manifest();
-  if (!manifest.turntable.known) {
-    ThrowInputError((session_folder / kManifestName).string(),
-                    "has no turntable axis, so the poses of its views are unknown",
-                    "Record on a calibrated turntable (stria simulate --views N does), or add the turntable key "
-                    "(docs/session-format.md)");
-  }
-  const TurntableAxis axis{Eigen::Vector3d(manifest.turntable.point_mm), Eigen::Vector3d(manifest.turntable.axis)};
-  ReconstructOptions reconstruct = options.reconstruct;
-  if (manifest.calibration.empty() && reconstruct.calibration_path.empty()) {
-    ThrowInputError(session_folder.string(), "the session records no calibration",
-                    "Record the rig's calibration with the session");
-  }
-  const RigCalibration rig = ReadCalibration(reconstruct.calibration_path.empty()
-                                                 ? (session_folder / manifest.calibration).string()
-                                                 : reconstruct.calibration_path);
-  const cv::Mat rays = CameraRayTable(rig.camera);
-
-  // Reconstruct what is missing, read each view's depth and confidence, and make its organised points.
-  LogHeading("fuse: views of " + session_folder.string());
+  // Each view's depth and confidence, and its organised points.
+  LogHeading("fuse: views of " + scan.session_folder);
   std::vector<FuseView> views;
   std::vector<CarveView> carve_views;
-  for (const int k : session.Views()) {
-    double angle = 0;
-    for (const FrameRecord& frame : manifest.frames) {
-      if (frame.view == k) {
-        angle = frame.turntable_deg;
-        break;
-      }
-    }
-    const fs::path view_folder = reconstruction / ("view_" + std::to_string(k));
-    const fs::path depth_path = view_folder / "depth.tiff";
-    if (!IsFile(depth_path)) {
-      STRIA_LOG(Info) << "view " << k << " has no reconstruction in " << view_folder.string() << "; reconstructing";
-      reconstruct.view = k;
-      Reconstruct(session_folder.string(), view_folder.string(), reconstruct);
-    }
-    const cv::Mat depth = ReadImage(depth_path.string());
-    if (depth.type() != CV_32FC1 || depth.cols != rig.camera.width || depth.rows != rig.camera.height) {
-      ThrowInputError(depth_path.string(), "is not a float32 depth map of the camera's size",
-                      "Reconstruct the view again");
-    }
+  for (const TurntableView& turntable_view : scan.views) {
+    const int k = turntable_view.view;
+    const fs::path view_folder = turntable_view.folder;
+    const cv::Mat& depth = turntable_view.depth;
     FuseView view;
     view.name = "view " + std::to_string(k) + " (" + view_folder.string() + ")";
     view.has_pose = true;
-    view.camera_from_turntable = CameraFromTurntable(axis, angle);
+    view.camera_from_turntable = turntable_view.camera_from_turntable;
     const float nan = std::numeric_limits<float>::quiet_NaN();
     view.points = cv::Mat(depth.size(), CV_32FC3, cv::Scalar(nan, nan, nan));
     for (int y = 0; y < depth.rows; ++y) {
