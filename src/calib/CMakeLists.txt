@@ -8,4 +8,6 @@ stria_add_library(calib
 stria_add_test(MODULE calib NAME calibrate_test SRCS calibrate_test.cc LINK_LIBS stria_calib stria_sim)
 stria_add_test(MODULE calib NAME calibrate_session_test SRCS calibrate_session_test.cc LINK_LIBS stria_calib stria_sim)
 stria_add_test(MODULE calib NAME kamino_calib_test SRCS kamino_calib_test.cc LINK_LIBS stria_calib opencv_imgcodecs)
-set_tests_properties(calib/kamino_calib_test PROPERTIES SKIP_REGULAR_EXPRESSION "\\[  SKIPPED \\]")
+if(STRIA_BUILD_TESTS)
+  set_tests_properties(calib/kamino_calib_test PROPERTIES SKIP_REGULAR_EXPRESSION "\\[  SKIPPED \\]")
+endif()
