@@ -72,6 +72,10 @@ class Scene {
   TriangleMesh Tessellate() const;
 };
 
+// Pattern 0 of `patterns`; throws InputError when the sequence's images are not the projector's size. The check
+// every session writer of the simulator makes before rendering.
+cv::Mat RenderFirstPattern(const PatternSequenceSpec& patterns, const LensModel& projector);
+
 // Builds the scene `options` names (options must be valid). Throws InputError for a missing or bad mesh file.
 Scene BuildScene(const SimSceneOptions& options);
 

@@ -699,12 +699,7 @@ SimRayTrace SimRig::TracePixel(const Eigen::Vector2d& camera_pixel) const {
   return trace;
 }
 
-void SimulateSession(const SimRigOptions& options, const PatternSequenceSpec& patterns, const std::string& folder,
-                     bool overwrite) {
-  const int num_patterns = NumPatterns(patterns);
-  const SimRig rig(options);
-  const LensModel& camera = options.rig.camera;
-  const LensModel& projector = options.rig.projector;
+cv::Mat RenderFirstPattern(const PatternSequenceSpec& patterns, const LensModel& projector) {
   const cv::Mat first = RenderPattern(patterns, 0);
   if (first.cols != projector.width || first.rows != projector.height) {
     ThrowInputError("pattern sequence '" + patterns.family + "'",
@@ -713,6 +708,16 @@ void SimulateSession(const SimRigOptions& options, const PatternSequenceSpec& pa
                         std::to_string(projector.height),
                     "Give the patterns the projector's size");
   }
+  return first;
+}
+
+void SimulateSession(const SimRigOptions& options, const PatternSequenceSpec& patterns, const std::string& folder,
+                     bool overwrite) {
+  const int num_patterns = NumPatterns(patterns);
+  const SimRig rig(options);
+  const LensModel& camera = options.rig.camera;
+  const LensModel& projector = options.rig.projector;
+  const cv::Mat first = RenderFirstPattern(patterns, projector);
 
   SessionManifest manifest;
   manifest.camera.id = kDeviceId;

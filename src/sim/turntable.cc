@@ -65,14 +65,7 @@ void SimulateTurntableSession(const SimRigOptions& options, const TurntableSimOp
   const int num_patterns = NumPatterns(patterns);
   const LensModel& camera = options.rig.camera;
   const LensModel& projector = options.rig.projector;
-  const cv::Mat first = RenderPattern(patterns, 0);
-  if (first.cols != projector.width || first.rows != projector.height) {
-    ThrowInputError("pattern sequence '" + patterns.family + "'",
-                    "its images are " + std::to_string(first.cols) + "x" + std::to_string(first.rows) +
-                        " but the rig's projector is " + std::to_string(projector.width) + "x" +
-                        std::to_string(projector.height),
-                    "Give the patterns the projector's size");
-  }
+  const cv::Mat first = RenderFirstPattern(patterns, projector);
   const TurntableAxis axis = SceneTurntableAxis(options.scene);
 
   SessionManifest manifest;
