@@ -101,8 +101,10 @@ size_t Count(const std::string& text, const std::string& what) {
 TEST(CalibrateWizard, OperatorOnAPseudoTerminal) {
   const std::string folder = MakeTestFolder();
   const std::string out = folder + "/rig.yaml";
+  // Rendering takes most of the time; under the sanitizers one ray a pixel (the corner noise doubles, the
+  // tolerances below still hold: fx error 0.4 px, cx 3.4 px of 5, measured in Release).
   Terminal terminal({StriaBinary(), "calibrate", "--rig", "sim", "--scale", "0.5", "--poses", "9", "--seed", "21",
-                     "--supersampling", "2", "--no-cross-validation", "--board", "9x7", "--square", "20", "--out",
+                     "--supersampling", kSanitizedBuild ? "1" : "2", "--no-cross-validation", "--board", "9x7", "--square", "20", "--out",
                      out});
   ASSERT_TRUE(terminal.started());
   std::string screen = terminal.UntilPrompt();

@@ -37,4 +37,13 @@ std::string InputErrorText(F&& f) {
 // The source tree's root (from STRIA_SOURCE_DIR, set by CTest).
 std::string SourceDir();
 
+// True in an AddressSanitizer build (the second pass of tools/run-tests). There a test may use a smaller input
+// (fewer poses, views or trials, no supersampling) with the same asserts where they still hold: that pass checks
+// memory safety, and the Release pass runs every accuracy check at full size.
+#ifdef __SANITIZE_ADDRESS__
+inline constexpr bool kSanitizedBuild = true;
+#else
+inline constexpr bool kSanitizedBuild = false;
+#endif
+
 }  // namespace stria
