@@ -117,7 +117,7 @@ struct TileScratch {
     weak.resize(kPlanes * n);
     strong.resize(n);
     flags.resize(n);
-    block.resize(n);
+    block.resize(2 * n);
     if (!roles.inverses) mid.resize(n);
     if (roles.white < 0) {
       high.resize(n);
@@ -134,21 +134,19 @@ struct TileScratch {
       bit_down.resize(n);
       difference_up.resize(n);
       difference_down.resize(n);
-      packed.resize(n);
     }
   }
 
   std::vector<T> gray, weak;  // kPlanes planes of kTilePixels: Gray bits, bits with a weak margin
   std::vector<T> strong;      // smallest margin among the bits that are not weak
   std::vector<uint8_t> flags;
-  std::vector<uint32_t> block;
+  std::vector<uint16_t> block;  // per axis (kTilePixels apart): block indices
   std::vector<T> mid;                                   // (white + black) / 2, without inverses
   std::vector<T> high, low;                             // white and black from the bit frames, without them
   std::vector<T> robust_max, robust_min;                // L_max, L_min
   std::vector<float> direct, global;                    // L_d, L_g
   std::vector<uint8_t> bit_up, bit_down;                // sub-pixel: the bits that change at the block's ends
   std::vector<Difference> difference_up, difference_down;
-  std::vector<uint32_t> packed;
 };
 
 template <typename T>
@@ -228,27 +226,39 @@ void CreateMap(const cv::Size& size, int type, cv::Mat* map) {
 
 // ---- Integer pass: the per-tile kernel ----
 
-template <typename T>
+// What an accumulation finds in its outputs: earlier bits (kNone), nothing yet in the bit plane (kPlane: gray
+// and weak are written, not ORed), nothing yet in the plane nor in strong (kPlaneAndStrong: the tile's first
+// bit). Writing the first values saves clearing the accumulators of every tile.
+enum class Init { kNone, kPlane, kPlaneAndStrong };
+
+template <Init kInit, typename T>
 STRIA_DECODE_INLINE void AccumulateBit(const T* __restrict p, const T* __restrict q, int n, T bit, T threshold,
                                        T* __restrict gray, T* __restrict weak, T* __restrict strong) {
   constexpr T kMax = std::numeric_limits<T>::max();
+  constexpr bool kFreshPlane = kInit != Init::kNone;
+  constexpr bool kFreshStrong = kInit == Init::kPlaneAndStrong;
   for (int i = 0; i < n; ++i) {
     const T a = p[i];
     const T b = q[i];
     const T margin = static_cast<T>(Max(a, b) - Min(a, b));
     const bool is_weak = margin < threshold;
-    gray[i] = static_cast<T>(gray[i] | (a > b ? bit : T{0}));
-    weak[i] = static_cast<T>(weak[i] | (is_weak ? bit : T{0}));
-    strong[i] = Min<T>(strong[i], is_weak ? kMax : margin);
+    const T set = a > b ? bit : T{0};
+    const T weak_set = is_weak ? bit : T{0};
+    const T strong_margin = is_weak ? kMax : margin;
+    gray[i] = kFreshPlane ? set : static_cast<T>(gray[i] | set);
+    weak[i] = kFreshPlane ? weak_set : static_cast<T>(weak[i] | weak_set);
+    strong[i] = kFreshStrong ? strong_margin : Min(strong[i], strong_margin);
   }
 }
 
 // Two bits of one bit plane in one pass: half the accumulator traffic of two AccumulateBit calls.
-template <typename T>
+template <Init kInit, typename T>
 STRIA_DECODE_INLINE void AccumulateTwoBits(const T* __restrict p0, const T* __restrict q0, const T* __restrict p1,
                                            const T* __restrict q1, int n, T bit0, T bit1, T threshold,
                                            T* __restrict gray, T* __restrict weak, T* __restrict strong) {
   constexpr T kMax = std::numeric_limits<T>::max();
+  constexpr bool kFreshPlane = kInit != Init::kNone;
+  constexpr bool kFreshStrong = kInit == Init::kPlaneAndStrong;
   for (int i = 0; i < n; ++i) {
     const T a0 = p0[i];
     const T b0 = q0[i];
@@ -265,20 +275,73 @@ STRIA_DECODE_INLINE void AccumulateTwoBits(const T* __restrict p0, const T* __re
     const T weak_set1 = weak1 ? bit1 : T{0};
     const T strong0 = weak0 ? kMax : margin0;
     const T strong1 = weak1 ? kMax : margin1;
-    gray[i] = static_cast<T>(gray[i] | set0 | set1);
-    weak[i] = static_cast<T>(weak[i] | weak_set0 | weak_set1);
-    strong[i] = Min(strong[i], Min(strong0, strong1));
+    const T set = static_cast<T>(set0 | set1);
+    const T weak_set = static_cast<T>(weak_set0 | weak_set1);
+    const T strong_margin = Min(strong0, strong1);
+    gray[i] = kFreshPlane ? set : static_cast<T>(gray[i] | set);
+    weak[i] = kFreshPlane ? weak_set : static_cast<T>(weak[i] | weak_set);
+    strong[i] = kFreshStrong ? strong_margin : Min(strong[i], strong_margin);
+  }
+}
+
+// One bit's contribution to a pixel's accumulators (as in AccumulateBit).
+template <typename T>
+struct BitTerms {
+  T set;       // bit if pattern > inverse
+  T weak_set;  // bit if the margin is weak
+  T strong;    // the margin, or the maximum when weak
+};
+template <typename T>
+STRIA_DECODE_INLINE BitTerms<T> Terms(T a, T b, T bit, T threshold) {
+  constexpr T kMax = std::numeric_limits<T>::max();
+  const T margin = static_cast<T>(Max(a, b) - Min(a, b));
+  const bool is_weak = margin < threshold;
+  BitTerms<T> terms;
+  terms.set = a > b ? bit : T{0};
+  terms.weak_set = is_weak ? bit : T{0};
+  terms.strong = is_weak ? kMax : margin;
+  return terms;
+}
+
+// Four bits of one bit plane in one pass (pj, qj: bit j's pattern and inverse; bits[j] its value in the plane):
+// a quarter of the accumulator traffic of AccumulateBit (on the benchmark's input 14 % less CPU time per decode
+// than pairs of bits); eight input streams at once still suit the hardware prefetchers.
+template <Init kInit, typename T>
+STRIA_DECODE_INLINE void AccumulateFourBits(const T* __restrict p0, const T* __restrict q0, const T* __restrict p1,
+                                            const T* __restrict q1, const T* __restrict p2, const T* __restrict q2,
+                                            const T* __restrict p3, const T* __restrict q3, int n,
+                                            const T* bits, T threshold, T* __restrict gray, T* __restrict weak,
+                                            T* __restrict strong) {
+  constexpr bool kFreshPlane = kInit != Init::kNone;
+  constexpr bool kFreshStrong = kInit == Init::kPlaneAndStrong;
+  const T bit0 = bits[0];
+  const T bit1 = bits[1];
+  const T bit2 = bits[2];
+  const T bit3 = bits[3];
+  for (int i = 0; i < n; ++i) {
+    const BitTerms<T> t0 = Terms(p0[i], q0[i], bit0, threshold);
+    const BitTerms<T> t1 = Terms(p1[i], q1[i], bit1, threshold);
+    const BitTerms<T> t2 = Terms(p2[i], q2[i], bit2, threshold);
+    const BitTerms<T> t3 = Terms(p3[i], q3[i], bit3, threshold);
+    const T set = static_cast<T>(t0.set | t1.set | t2.set | t3.set);
+    const T weak_set = static_cast<T>(t0.weak_set | t1.weak_set | t2.weak_set | t3.weak_set);
+    const T strong_margin = Min(Min(t0.strong, t1.strong), Min(t2.strong, t3.strong));
+    gray[i] = kFreshPlane ? set : static_cast<T>(gray[i] | set);
+    weak[i] = kFreshPlane ? weak_set : static_cast<T>(weak[i] | weak_set);
+    strong[i] = kFreshStrong ? strong_margin : Min(strong[i], strong_margin);
   }
 }
 
 // As AccumulateBit, plus the robust rule: a bit that the direct/global split leaves undecided although its
 // margin is large (global light, not an edge) makes the pixel uncertain outright.
-template <typename T>
+template <Init kInit, typename T>
 STRIA_DECODE_INLINE void AccumulateBitRobust(const T* __restrict p, const T* __restrict q, int n, T bit,
                                              T threshold, const float* __restrict direct,
                                              const float* __restrict global, T* __restrict gray,
                                              T* __restrict weak, T* __restrict strong, uint8_t* __restrict flags) {
   constexpr T kMax = std::numeric_limits<T>::max();
+  constexpr bool kFreshPlane = kInit != Init::kNone;
+  constexpr bool kFreshStrong = kInit == Init::kPlaneAndStrong;
   for (int i = 0; i < n; ++i) {
     const T a = p[i];
     const T b = q[i];
@@ -294,10 +357,10 @@ STRIA_DECODE_INLINE void AccumulateBitRobust(const T* __restrict p, const T* __r
     const T weak_set = is_weak ? bit : T{0};
     const T strong_margin = (is_weak | !decided) ? kMax : margin;
     const uint8_t flag = (decided | is_weak) ? 0 : kFlagUncertain;
-    gray[i] = static_cast<T>(gray[i] | set);
-    weak[i] = static_cast<T>(weak[i] | weak_set);
-    strong[i] = Min(strong[i], strong_margin);
-    flags[i] = static_cast<uint8_t>(flags[i] | flag);
+    gray[i] = kFreshPlane ? set : static_cast<T>(gray[i] | set);
+    weak[i] = kFreshPlane ? weak_set : static_cast<T>(weak[i] | weak_set);
+    strong[i] = kFreshStrong ? strong_margin : Min(strong[i], strong_margin);
+    flags[i] = kFreshStrong ? flag : static_cast<uint8_t>(flags[i] | flag);
   }
 }
 
@@ -309,103 +372,120 @@ STRIA_DECODE_INLINE void MaxMin(const T* __restrict p, int n, T* __restrict high
   }
 }
 
-// Per pixel of the tile: the block index from the accumulated Gray bits, whether the weak bits are acceptable,
-// and whether the block lies inside the projector.
-template <typename T>
-STRIA_DECODE_INLINE void ResolveAxis(const AxisFrames& axis, bool tolerate, int n, TileScratch<T>& s) {
+// Per pixel of the tile: the block index from the accumulated Gray bits (into axis a's part of s.block), whether
+// the weak bits are acceptable, and whether the block lies inside the projector. Everything fits 16 bits (codes
+// have at most 16 bits), so the loop runs on 16-bit lanes. kFreshFlags: the first writer of s.flags in the tile.
+template <bool kFreshFlags, typename T>
+STRIA_DECODE_INLINE void ResolveAxis(const AxisFrames& axis, int a, bool tolerate, int n, TileScratch<T>& s) {
   constexpr int kShift = TileScratch<T>::kBitsPerPlane;
   constexpr int kPlanes = TileScratch<T>::kPlanes;
   const T* __restrict gray = s.gray.data();
   const T* __restrict weak = s.weak.data();
   const T* __restrict gray_high = s.gray.data() + (kPlanes > 1 ? kTilePixels : 0);
   const T* __restrict weak_high = s.weak.data() + (kPlanes > 1 ? kTilePixels : 0);
-  const uint32_t high_shift = kPlanes > 1 ? kShift : 0;
+  const int high_shift = kPlanes > 1 ? kShift : 0;
   uint8_t* __restrict flags = s.flags.data();
-  uint32_t* __restrict blocks = s.block.data();
-  const uint32_t lowest = static_cast<uint32_t>(axis.lowest_bit);
-  const uint32_t size = static_cast<uint32_t>(axis.size);
+  uint16_t* __restrict blocks = s.block.data() + a * kTilePixels;
+  const int lowest = axis.lowest_bit;
+  // (block << lowest) >= size, i.e. block > the last block that starts inside the projector.
+  const uint16_t last_block = static_cast<uint16_t>((axis.size - 1) >> lowest);
   for (int i = 0; i < n; ++i) {
     // With one plane, the "high" plane is the same one and ORs in nothing new.
-    const uint32_t g = static_cast<uint32_t>(gray[i]) | static_cast<uint32_t>(gray_high[i]) << high_shift;
-    const uint32_t w = static_cast<uint32_t>(weak[i]) | static_cast<uint32_t>(weak_high[i]) << high_shift;
-    uint32_t binary = g ^ (g >> 1);
-    binary ^= binary >> 2;
-    binary ^= binary >> 4;
-    binary ^= binary >> 8;
-    const uint32_t block = binary >> lowest;
+    const uint16_t g = static_cast<uint16_t>(gray[i] | gray_high[i] << high_shift);
+    const uint16_t w = static_cast<uint16_t>(weak[i] | weak_high[i] << high_shift);
+    uint16_t binary = static_cast<uint16_t>(g ^ (g >> 1));
+    binary = static_cast<uint16_t>(binary ^ (binary >> 2));
+    binary = static_cast<uint16_t>(binary ^ (binary >> 4));
+    binary = static_cast<uint16_t>(binary ^ (binary >> 8));
+    const uint16_t block = static_cast<uint16_t>(binary >> lowest);
     // One weak bit j (in block units) is harmless when flipping it changes the block index by one, i.e. when
-    // the block index's low j + 1 bits are 2^j − 1 or 2^j.
-    const uint32_t w_block = w >> lowest;
-    const uint32_t low_bits = block & (2 * w_block - 1);
-    const bool single = (w & (w - 1)) == 0;
-    const bool at_edge = (low_bits + 1 == w_block) | (low_bits == w_block);
+    // the block index's low j + 1 bits are 2^j − 1 or 2^j. (Weak bits lie at or above lowest, so w_block ≠ 0
+    // when w ≠ 0; the 16-bit wrap of low_bits + 1 only happens for w_block = 2^15, where it cannot matter.)
+    const uint16_t w_block = static_cast<uint16_t>(w >> lowest);
+    const uint16_t low_bits = static_cast<uint16_t>(block & static_cast<uint16_t>(2 * w_block - 1));
+    const bool single = static_cast<uint16_t>(w & static_cast<uint16_t>(w - 1)) == 0;
+    const bool at_edge = (static_cast<uint16_t>(low_bits + 1) == w_block) | (low_bits == w_block);
     const bool ok = (w == 0) | (tolerate & single & at_edge);
-    const bool out = (block << lowest) >= size;
+    const bool out = block > last_block;
     const uint8_t uncertain = ok ? 0 : kFlagUncertain;
     const uint8_t out_of_range = out ? kFlagOutOfRange : 0;
+    const uint8_t flag = static_cast<uint8_t>(uncertain | out_of_range);
     blocks[i] = block;
-    flags[i] = static_cast<uint8_t>(flags[i] | uncertain | out_of_range);
+    flags[i] = kFreshFlags ? flag : static_cast<uint8_t>(flags[i] | flag);
   }
 }
 
-// Integer mode: the block's centre (of its part inside the projector).
-template <typename T>
-STRIA_DECODE_INLINE void BlockCentres(const AxisFrames& axis, int n, const TileScratch<T>& s,
-                                      float* __restrict coordinate) {
-  const uint32_t* __restrict blocks = s.block.data();
+// Integer mode: the block's centre (of its part inside the projector) where the pixel is valid, else NaN. Runs
+// after the labels, so that each output pixel is written once.
+STRIA_DECODE_INLINE void BlockCentres(const AxisFrames& axis, int n, const uint16_t* __restrict blocks,
+                                      const uint8_t* __restrict label, float* __restrict coordinate) {
   const uint32_t lowest = static_cast<uint32_t>(axis.lowest_bit);
   const uint32_t last = static_cast<uint32_t>(axis.size - 1);
   const uint32_t block_size = 1u << lowest;
+  const float nan = std::numeric_limits<float>::quiet_NaN();
   for (int i = 0; i < n; ++i) {
-    const uint32_t start = blocks[i] << lowest;
+    const uint32_t start = static_cast<uint32_t>(blocks[i]) << lowest;
     const uint32_t end = Min(start + block_size - 1, last);
-    coordinate[i] = 0.5f * static_cast<float>(static_cast<int>(start + end));
+    const float centre = 0.5f * static_cast<float>(static_cast<int>(start + end));
+    coordinate[i] = label[i] == kLabelValid ? centre : nan;
   }
 }
 
 // Sub-pixel mode: the bits that change at the block's upper and lower boundaries. Gray(b) and Gray(b + 1)
 // differ in the lowest set bit of b + 1; block 0 has no lower boundary (bit 16 + lowest: never projected).
+// Returns the set of those bits over the tile (bit j − lowest_bit set when some pixel needs bit j): the coarse
+// bits change at few blocks, and a tile of rows often meets none of them.
 template <typename T>
-STRIA_DECODE_INLINE void BoundaryBits(const AxisFrames& axis, int n, TileScratch<T>& s) {
-  const uint32_t* __restrict blocks = s.block.data();
+STRIA_DECODE_INLINE uint32_t BoundaryBits(const AxisFrames& axis, int a, int n, TileScratch<T>& s) {
+  const uint16_t* __restrict blocks = s.block.data() + a * kTilePixels;
   uint8_t* __restrict bit_up = s.bit_up.data();
   uint8_t* __restrict bit_down = s.bit_down.data();
   const uint32_t lowest = static_cast<uint32_t>(axis.lowest_bit);
+  uint32_t needed = 0;
   for (int i = 0; i < n; ++i) {
-    const uint32_t above = blocks[i] + 1;
-    const uint32_t below = blocks[i] | 0x10000u;
-    bit_up[i] = static_cast<uint8_t>(lowest + Log2OfPowerOfTwo(above & (0u - above)));
-    bit_down[i] = static_cast<uint8_t>(lowest + Log2OfPowerOfTwo(below & (0u - below)));
+    const uint32_t above = static_cast<uint32_t>(blocks[i]) + 1;
+    const uint32_t below = static_cast<uint32_t>(blocks[i]) | 0x10000u;
+    const uint32_t up = above & (0u - above);
+    const uint32_t down = below & (0u - below);
+    bit_up[i] = static_cast<uint8_t>(lowest + Log2OfPowerOfTwo(up));
+    bit_down[i] = static_cast<uint8_t>(lowest + Log2OfPowerOfTwo(down));
+    needed |= up | down;
   }
+  return needed;
 }
 
 // For sub-pixel mode: picks, per pixel, pattern − inverse of the bits that change at its block's boundaries.
-template <typename T, typename D>
+// kFresh: the axis's first bit, which also writes 0 where it is not picked (blocks at the projector's ends have
+// no boundary on one side, and keep 0 there).
+template <bool kFresh, typename T, typename D>
 STRIA_DECODE_INLINE void SelectDifferences(const T* __restrict p, const T* __restrict q, int n, int bit,
                                            const uint8_t* __restrict bit_up, const uint8_t* __restrict bit_down,
                                            D* __restrict up, D* __restrict down) {
   const uint8_t b = static_cast<uint8_t>(bit);
   for (int i = 0; i < n; ++i) {
     const D d = static_cast<D>(static_cast<D>(p[i]) - static_cast<D>(q[i]));
-    up[i] = bit_up[i] == b ? d : up[i];
-    down[i] = bit_down[i] == b ? d : down[i];
+    const D old_up = kFresh ? D{0} : up[i];
+    const D old_down = kFresh ? D{0} : down[i];
+    up[i] = bit_up[i] == b ? d : old_up;
+    down[i] = bit_down[i] == b ? d : old_down;
   }
 }
 
+// Writes the packed words (PackCode) of axis a into the tile's part of its coordinate map.
 template <typename T>
-STRIA_DECODE_INLINE void PackAxis(int n, int difference_scale, const T* __restrict white, const T* __restrict black,
-                                  TileScratch<T>& s) {
-  const uint32_t* __restrict blocks = s.block.data();
+STRIA_DECODE_INLINE void PackAxis(int a, int n, int difference_scale, const T* __restrict white,
+                                  const T* __restrict black, TileScratch<T>& s, float* __restrict coordinate) {
+  const uint16_t* __restrict blocks = s.block.data() + a * kTilePixels;
   const auto* __restrict up = s.difference_up.data();
   const auto* __restrict down = s.difference_down.data();
-  uint32_t* __restrict packed = s.packed.data();
   for (int i = 0; i < n; ++i) {
     const float contrast = static_cast<float>(Max(static_cast<int>(white[i]) - static_cast<int>(black[i]), 1));
     const float scale = kDifferenceScale * static_cast<float>(difference_scale) / contrast;
     const float u = Clamp(static_cast<float>(up[i]) * scale, -kDifferenceScale, kDifferenceScale);
     const float d = Clamp(static_cast<float>(down[i]) * scale, -kDifferenceScale, kDifferenceScale);
-    packed[i] = PackCode(blocks[i], static_cast<int>(u + (u >= 0 ? 0.5f : -0.5f)),
-                         static_cast<int>(d + (d >= 0 ? 0.5f : -0.5f)));
+    const uint32_t word = PackCode(blocks[i], static_cast<int>(u + (u >= 0 ? 0.5f : -0.5f)),
+                                   static_cast<int>(d + (d >= 0 ? 0.5f : -0.5f)));
+    std::memcpy(coordinate + i, &word, sizeof(word));
   }
 }
 
@@ -457,18 +537,18 @@ STRIA_DECODE_INLINE void DecodeTileImpl(const TileJob<T>& job) {
     }
   }
 
-  std::fill_n(s.strong.data(), n, kMax);
-  std::fill_n(s.flags.data(), n, uint8_t{0});
+  // No accumulator is cleared: the tile's first bit writes strong (and, robust, flags), each plane's first bit
+  // writes gray and weak, and the first axis's ResolveAxis writes flags.
   const T margin_threshold = static_cast<T>(thresholds.margin);
+  bool fresh_strong = true;
+  bool fresh_flags = !thresholds.robust;  // robust: the first AccumulateBitRobust writes flags
   for (int a = 0; a < 2; ++a) {
     const AxisFrames& axis = roles.axes[a];
     if (!axis.present) continue;
     T* gray = s.gray.data();
     T* weak = s.weak.data();
-    for (int plane = 0; plane < kPlanes; ++plane) {
-      std::fill_n(gray + plane * kTilePixels, n, T{0});
-      std::fill_n(weak + plane * kTilePixels, n, T{0});
-    }
+    bool fresh_plane[kPlanes];
+    for (int plane = 0; plane < kPlanes; ++plane) fresh_plane[plane] = true;
     const int num_bits = static_cast<int>(axis.bits.size());
     const auto pattern = [&](int k) { return job.frames[axis.pattern[axis.bits[static_cast<size_t>(k)]]]; };
     const auto inverse = [&](int k) {
@@ -476,42 +556,134 @@ STRIA_DECODE_INLINE void DecodeTileImpl(const TileJob<T>& job) {
     };
     for (int k = 0; k < num_bits;) {
       const int bit = axis.bits[static_cast<size_t>(k)];
-      const int next = k + 1 < num_bits ? axis.bits[static_cast<size_t>(k + 1)] : -1;
-      const bool pair = !thresholds.robust && next >= 0 && next / kBitsPerPlane == bit / kBitsPerPlane;
-      const int step = pair ? 2 : 1;
-      const ptrdiff_t plane_offset = static_cast<ptrdiff_t>(bit / kBitsPerPlane) * kTilePixels;
-      const T bit_value = static_cast<T>(1u << (bit % kBitsPerPlane));
-      if (pair) {
-        AccumulateTwoBits(pattern(k), inverse(k), pattern(k + 1), inverse(k + 1), n, bit_value,
-                          static_cast<T>(1u << (next % kBitsPerPlane)), margin_threshold, gray + plane_offset,
-                          weak + plane_offset, s.strong.data());
-      } else if (thresholds.robust) {
-        AccumulateBitRobust(pattern(k), inverse(k), n, bit_value, margin_threshold, s.direct.data(),
-                            s.global.data(), gray + plane_offset, weak + plane_offset, s.strong.data(),
-                            s.flags.data());
-      } else {
-        AccumulateBit(pattern(k), inverse(k), n, bit_value, margin_threshold, gray + plane_offset,
-                      weak + plane_offset, s.strong.data());
+      const int plane = bit / kBitsPerPlane;
+      // Up to four consecutive bits of one plane go in one pass (robust bits one at a time).
+      int group = 1;
+      while (!thresholds.robust && group < 4 && k + group < num_bits &&
+             axis.bits[static_cast<size_t>(k + group)] / kBitsPerPlane == plane) {
+        ++group;
       }
+      const int step = group;
+      const ptrdiff_t plane_offset = static_cast<ptrdiff_t>(plane) * kTilePixels;
+      const auto value_of = [&](int j) {
+        return static_cast<T>(1u << (axis.bits[static_cast<size_t>(j)] % kBitsPerPlane));
+      };
+      // Three bits go through the four-bit pass with the third bit twice: ORing a bit and taking a minimum twice
+      // change nothing.
+      const int fourth = group == 3 ? k + 2 : k + 3;
+      T values[4] = {};
+      for (int j = 0; j < Min(group, 3); ++j) values[j] = value_of(k + j);
+      if (group >= 3) values[3] = value_of(fourth);
+      const T bit_value = values[0];
+      const Init init = !fresh_plane[plane] ? Init::kNone : (fresh_strong ? Init::kPlaneAndStrong : Init::kPlane);
+      T* plane_gray = gray + plane_offset;
+      T* plane_weak = weak + plane_offset;
+      if (step >= 3) {
+        const T* p0 = pattern(k);
+        const T* q0 = inverse(k);
+        const T* p1 = pattern(k + 1);
+        const T* q1 = inverse(k + 1);
+        const T* p2 = pattern(k + 2);
+        const T* q2 = inverse(k + 2);
+        const T* p3 = pattern(fourth);
+        const T* q3 = inverse(fourth);
+        if (init == Init::kNone) {
+          AccumulateFourBits<Init::kNone>(p0, q0, p1, q1, p2, q2, p3, q3, n, values, margin_threshold, plane_gray,
+                                          plane_weak, s.strong.data());
+        } else if (init == Init::kPlane) {
+          AccumulateFourBits<Init::kPlane>(p0, q0, p1, q1, p2, q2, p3, q3, n, values, margin_threshold, plane_gray,
+                                           plane_weak, s.strong.data());
+        } else {
+          AccumulateFourBits<Init::kPlaneAndStrong>(p0, q0, p1, q1, p2, q2, p3, q3, n, values, margin_threshold,
+                                                    plane_gray, plane_weak, s.strong.data());
+        }
+      } else if (step == 2) {
+        const T next_value = values[1];
+        const T* p0 = pattern(k);
+        const T* q0 = inverse(k);
+        const T* p1 = pattern(k + 1);
+        const T* q1 = inverse(k + 1);
+        if (init == Init::kNone) {
+          AccumulateTwoBits<Init::kNone>(p0, q0, p1, q1, n, bit_value, next_value, margin_threshold, plane_gray,
+                                         plane_weak, s.strong.data());
+        } else if (init == Init::kPlane) {
+          AccumulateTwoBits<Init::kPlane>(p0, q0, p1, q1, n, bit_value, next_value, margin_threshold, plane_gray,
+                                          plane_weak, s.strong.data());
+        } else {
+          AccumulateTwoBits<Init::kPlaneAndStrong>(p0, q0, p1, q1, n, bit_value, next_value, margin_threshold,
+                                                   plane_gray, plane_weak, s.strong.data());
+        }
+      } else if (thresholds.robust) {
+        const T* p = pattern(k);
+        const T* q = inverse(k);
+        const float* direct = s.direct.data();
+        const float* global = s.global.data();
+        if (init == Init::kNone) {
+          AccumulateBitRobust<Init::kNone>(p, q, n, bit_value, margin_threshold, direct, global, plane_gray,
+                                           plane_weak, s.strong.data(), s.flags.data());
+        } else if (init == Init::kPlane) {
+          AccumulateBitRobust<Init::kPlane>(p, q, n, bit_value, margin_threshold, direct, global, plane_gray,
+                                            plane_weak, s.strong.data(), s.flags.data());
+        } else {
+          AccumulateBitRobust<Init::kPlaneAndStrong>(p, q, n, bit_value, margin_threshold, direct, global,
+                                                     plane_gray, plane_weak, s.strong.data(), s.flags.data());
+        }
+      } else {
+        const T* p = pattern(k);
+        const T* q = inverse(k);
+        if (init == Init::kNone) {
+          AccumulateBit<Init::kNone>(p, q, n, bit_value, margin_threshold, plane_gray, plane_weak, s.strong.data());
+        } else if (init == Init::kPlane) {
+          AccumulateBit<Init::kPlane>(p, q, n, bit_value, margin_threshold, plane_gray, plane_weak, s.strong.data());
+        } else {
+          AccumulateBit<Init::kPlaneAndStrong>(p, q, n, bit_value, margin_threshold, plane_gray, plane_weak,
+                                               s.strong.data());
+        }
+      }
+      fresh_plane[plane] = false;
+      fresh_strong = false;
       k += step;
     }
-    ResolveAxis(axis, thresholds.tolerate_edge_bit, n, s);
-    if (!thresholds.subpixel) {
-      BlockCentres(axis, n, s, job.coordinate[a]);
+    for (int plane = 0; plane < kPlanes; ++plane) {  // a plane that holds none of the axis's bits
+      if (!fresh_plane[plane]) continue;
+      std::fill_n(gray + plane * kTilePixels, n, T{0});
+      std::fill_n(weak + plane * kTilePixels, n, T{0});
+    }
+    if (fresh_strong) {  // an axis without bits (not made by GrayCodeOptions; kept for safety)
+      std::fill_n(s.strong.data(), n, kMax);
+      if (thresholds.robust) std::fill_n(s.flags.data(), n, uint8_t{0});
+      fresh_strong = false;
+    }
+    if (fresh_flags) {
+      ResolveAxis<true>(axis, a, thresholds.tolerate_edge_bit, n, s);
+      fresh_flags = false;
     } else {
-      BoundaryBits(axis, n, s);
-      std::fill_n(s.difference_up.data(), n, 0);
-      std::fill_n(s.difference_down.data(), n, 0);  // blocks at the projector's ends have no such boundary
+      ResolveAxis<false>(axis, a, thresholds.tolerate_edge_bit, n, s);
+    }
+    if (thresholds.subpixel) {
+      const uint32_t needed = BoundaryBits(axis, a, n, s);
+      bool fresh_differences = true;
       for (const int bit : axis.bits) {
+        if ((needed >> (bit - axis.lowest_bit) & 1u) == 0) continue;  // no pixel of the tile picks this bit
         const T* p = job.frames[axis.pattern[bit]];
         const T* q = roles.inverses ? job.frames[axis.inverse[bit]] : s.mid.data();
-        SelectDifferences(p, q, n, bit, s.bit_up.data(), s.bit_down.data(), s.difference_up.data(),
-                          s.difference_down.data());
+        if (fresh_differences) {
+          SelectDifferences<true>(p, q, n, bit, s.bit_up.data(), s.bit_down.data(), s.difference_up.data(),
+                                  s.difference_down.data());
+        } else {
+          SelectDifferences<false>(p, q, n, bit, s.bit_up.data(), s.bit_down.data(), s.difference_up.data(),
+                                   s.difference_down.data());
+        }
+        fresh_differences = false;
       }
-      PackAxis(n, roles.inverses ? 1 : 2, white, black, s);
-      std::memcpy(job.coordinate[a], s.packed.data(), static_cast<size_t>(n) * sizeof(uint32_t));
+      if (fresh_differences) {
+        std::fill_n(s.difference_up.data(), n, 0);
+        std::fill_n(s.difference_down.data(), n, 0);
+      }
+      PackAxis(a, n, roles.inverses ? 1 : 2, white, black, s, job.coordinate[a]);
     }
   }
+  if (fresh_flags) std::fill_n(s.flags.data(), n, uint8_t{0});  // no axis (not made by GrayCodeOptions)
 
   const T* __restrict strong = s.strong.data();
   const uint8_t* __restrict flags = s.flags.data();
@@ -536,12 +708,10 @@ STRIA_DECODE_INLINE void DecodeTileImpl(const TileJob<T>& job) {
     const float clamped = Min(ratio, 1.0f);  // outside the conditional, or the loop does not vectorise
     confidence[i] = label[i] == kLabelValid ? clamped : 0.0f;
   }
-  if (thresholds.subpixel) return;  // the sub-pixel pass writes the coordinates
-  const float nan = std::numeric_limits<float>::quiet_NaN();
+  if (thresholds.subpixel) return;  // the sub-pixel pass turns the packed words into coordinates
   for (int a = 0; a < 2; ++a) {
-    float* __restrict coordinate = job.coordinate[a];
-    if (coordinate == nullptr) continue;
-    for (int i = 0; i < n; ++i) coordinate[i] = label[i] == kLabelValid ? coordinate[i] : nan;
+    if (!roles.axes[a].present) continue;
+    BlockCentres(roles.axes[a], n, s.block.data() + a * kTilePixels, label, job.coordinate[a]);
   }
 }
 

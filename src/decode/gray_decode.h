@@ -56,14 +56,17 @@
 // coarse stripes of a displaced region): plain decoding 47 % gross errors, robust 0.01 % at 30 % coverage; on
 // captures without global light it keeps full coverage.
 //
-// Performance: one pass over the frames in tiles of 32768 pixels (accumulators in L2, branch-free loops that GCC
-// vectorises, compiled for AVX-512, AVX2 and baseline x86-64 and picked at run time, OpenMP over tiles), then
+// Performance: one pass over the frames in tiles of 32768 pixels (accumulators in L2, written by the tile's first
+// bits rather than cleared, up to four bits per pass over them; branch-free loops that GCC vectorises, the code
+// resolution on 16-bit lanes; compiled for AVX-512, AVX2 and baseline x86-64 and picked at run time, OpenMP over
+// tiles; each output pixel written once), then
 // one pass over the code maps per axis (OpenMP over scanlines; per scanline branch-free passes, the run searches
 // as vectorised running max/min scans, see gray_decode.cc). Nothing is allocated beyond the output maps and
 // per-thread buffers under a megabyte; the maps are 2 MiB-aligned huge pages (first writes of fresh maps would
 // otherwise cost a page fault per 4 KiB). bench/gray_decode_bench.cc measures it: 1920x1200, 46 frames, 2 threads
-// of the project's VM, integer codes 5-6 ms (about half the throughput of merely reading the frames, about 100x
-// OpenCV's getProjPixel); docs/results.md has the measured figures with and without sub-pixel refinement.
+// of the project's VM, integer codes 5.3 ms before the tile changes of the third session (0.59 of the throughput of
+// merely reading the frames, 81x OpenCV's getProjPixel), which cut the single-thread CPU time by a fifth;
+// docs/results.md has the measured figures with and without sub-pixel refinement.
 #pragma once
 
 #include <string>

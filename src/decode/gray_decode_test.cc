@@ -1,7 +1,9 @@
 #include "decode/gray_decode.h"
 
+#include <algorithm>
 #include <cmath>
 #include <functional>
+#include <limits>
 #include <random>
 #include <string>
 #include <vector>
@@ -312,6 +314,210 @@ TEST(GrayDecodeTest, CodesBeyondTheProjectorAreOutOfRange) {
     }
   }
   EXPECT_EQ(wrong, 0);
+}
+
+// ---- The fast integer pass against a plain per-pixel reference ----
+
+// The integer decode of gray_decode.h written out per pixel, with none of the tiling, bit grouping or lane
+// tricks of gray_decode.cc (robust_bits not covered). Its labels, confidences and block centres are what the fast
+// path must reproduce exactly.
+CodeMap ReferenceIntegerDecode(const GrayCodeOptions& code, const std::vector<cv::Mat>& frames,
+                               const GrayDecodeOptions& options) {
+  const std::vector<GrayFrame> sequence = GrayCodeFrames(code);
+  const bool eight_bit = frames[0].type() == CV_8UC1;
+  const double full = eight_bit ? 255.0 : 65535.0;
+  const int kmax = eight_bit ? 255 : 65535;
+  const auto levels = [&](double fraction) { return static_cast<int>(std::ceil(fraction * full - 1e-9)); };
+  const int min_contrast = levels(options.min_contrast);
+  const int saturation = options.saturation >= 1.0 ? kmax + 1 : levels(options.saturation);
+  const float margin_scale = code.inverses ? 1.0f : 2.0f;
+  const int min_margin = std::min(kmax, levels(options.min_bit_margin / static_cast<double>(margin_scale)));
+  const auto at = [&](int f, int x, int y) {
+    return eight_bit ? static_cast<int>(frames[static_cast<size_t>(f)].at<uint8_t>(y, x))
+                     : static_cast<int>(frames[static_cast<size_t>(f)].at<uint16_t>(y, x));
+  };
+  const int size[2] = {code.projector_width, code.projector_height};
+  struct Bit {
+    int axis, bit, pattern, inverse;  // frame indices; inverse -1 without inverses
+  };
+  std::vector<Bit> bits;
+  for (size_t f = 0; f < sequence.size(); ++f) {
+    const GrayFrame& frame = sequence[f];
+    if (frame.kind != GrayFrame::Kind::kBit || frame.inverse) continue;
+    Bit bit{frame.axis == GrayAxis::kColumns ? 0 : 1, frame.bit, static_cast<int>(f), -1};
+    for (size_t g = 0; g < sequence.size(); ++g) {
+      if (sequence[g].kind == GrayFrame::Kind::kBit && sequence[g].axis == frame.axis && sequence[g].inverse &&
+          sequence[g].bit == frame.bit) {
+        bit.inverse = static_cast<int>(g);
+      }
+    }
+    bits.push_back(bit);
+  }
+  CodeMap result;
+  result.projector_width = code.projector_width;
+  result.projector_height = code.projector_height;
+  const cv::Size image = frames[0].size();
+  if (code.columns) result.u.create(image, CV_32FC1);
+  if (code.rows) result.v.create(image, CV_32FC1);
+  result.confidence.create(image, CV_32FC1);
+  result.label.create(image, CV_8UC1);
+  for (int y = 0; y < image.height; ++y) {
+    for (int x = 0; x < image.width; ++x) {
+      int white = -1;
+      int black = -1;
+      int high = 0;
+      int low = kmax;
+      for (size_t f = 0; f < sequence.size(); ++f) {
+        const int value = at(static_cast<int>(f), x, y);
+        if (sequence[f].kind == GrayFrame::Kind::kWhite) white = value;
+        if (sequence[f].kind == GrayFrame::Kind::kBlack) black = value;
+        if (sequence[f].kind == GrayFrame::Kind::kBit) {
+          high = std::max(high, value);
+          low = std::min(low, value);
+        }
+      }
+      if (white < 0) {
+        white = high;
+        black = low;
+      }
+      int strong = kmax;
+      bool uncertain = false;
+      bool out_of_range = false;
+      int block[2] = {0, 0};
+      for (int a = 0; a < 2; ++a) {
+        if (!(a == 0 ? code.columns : code.rows)) continue;
+        unsigned gray = 0;
+        unsigned weak = 0;
+        for (const Bit& bit : bits) {
+          if (bit.axis != a) continue;
+          const int pattern = at(bit.pattern, x, y);
+          const int inverse = bit.inverse >= 0 ? at(bit.inverse, x, y) : (white + black) / 2;
+          const int margin = std::abs(pattern - inverse);
+          if (pattern > inverse) gray |= 1u << bit.bit;
+          if (margin < min_margin) {
+            weak |= 1u << bit.bit;
+          } else {
+            strong = std::min(strong, margin);
+          }
+        }
+        const unsigned b = GrayDecode(gray) >> code.lowest_bit;
+        block[a] = static_cast<int>(b);
+        // One weak bit is accepted when flipping it moves the block index by one (a stripe edge).
+        bool ok = weak == 0;
+        if (options.tolerate_edge_bit && weak != 0 && (weak & (weak - 1)) == 0) {
+          const unsigned flipped = GrayDecode(gray ^ weak) >> code.lowest_bit;
+          ok = flipped + 1 == b || b + 1 == flipped;
+        }
+        uncertain |= !ok;
+        out_of_range |= static_cast<int>(b << code.lowest_bit) >= size[a];
+      }
+      CodeLabel label = CodeLabel::kValid;
+      if (out_of_range) label = CodeLabel::kOutOfRange;
+      if (uncertain) label = CodeLabel::kUncertainBit;
+      if (white - black < min_contrast) label = CodeLabel::kLowContrast;
+      if (white >= saturation) label = CodeLabel::kSaturated;
+      const bool valid = label == CodeLabel::kValid;
+      result.label.at<uint8_t>(y, x) = static_cast<uint8_t>(label);
+      const float ratio = static_cast<float>(strong) * margin_scale / static_cast<float>(std::max(white - black, 1));
+      result.confidence.at<float>(y, x) = valid ? std::min(ratio, 1.0f) : 0.0f;
+      for (int a = 0; a < 2; ++a) {
+        cv::Mat& map = a == 0 ? result.u : result.v;
+        if (map.empty()) continue;
+        const int start = block[a] << code.lowest_bit;
+        const int end = std::min(start + (1 << code.lowest_bit) - 1, size[a] - 1);
+        map.at<float>(y, x) = valid ? 0.5f * static_cast<float>(start + end) : std::numeric_limits<float>::quiet_NaN();
+      }
+    }
+  }
+  return result;
+}
+
+// Pixels where two maps differ (NaN equals NaN), over u, v, confidence and label.
+int CountDifferences(const CodeMap& a, const CodeMap& b) {
+  int differences = 0;
+  for (int y = 0; y < a.label.rows; ++y) {
+    for (int x = 0; x < a.label.cols; ++x) {
+      bool same = a.label.at<uint8_t>(y, x) == b.label.at<uint8_t>(y, x) &&
+                  a.confidence.at<float>(y, x) == b.confidence.at<float>(y, x);
+      for (const auto map : {&CodeMap::u, &CodeMap::v}) {
+        if ((a.*map).empty() != (b.*map).empty()) return -1;
+        if ((a.*map).empty()) continue;
+        const float p = (a.*map).at<float>(y, x);
+        const float q = (b.*map).at<float>(y, x);
+        same = same && (p == q || (std::isnan(p) && std::isnan(q)));
+      }
+      differences += same ? 0 : 1;
+    }
+  }
+  return differences;
+}
+
+TEST(GrayDecodeTest, IntegerPassEqualsAPlainReferenceOnOddSizes) {
+  // 301 x 229 camera pixels: three tiles of the fast path, the last one partial, rows of odd length. Stripes of
+  // a 1024 x 768 projector decoded as a 520 x 600 one (the same bit counts), so that part of the image is out of
+  // range; a dark patch (low contrast) and a bright one (saturated at saturation 0.8); 1 % noise and blur give
+  // weak bits on stripe edges.
+  struct Variant {
+    std::string name;
+    std::function<void(GrayCodeOptions*, GrayDecodeOptions*)> apply;
+  };
+  const std::vector<Variant> variants = {
+      {"default", [](GrayCodeOptions*, GrayDecodeOptions*) {}},
+      {"no inverses", [](GrayCodeOptions* c, GrayDecodeOptions*) { c->inverses = false; }},
+      {"no white/black",
+       [](GrayCodeOptions* c, GrayDecodeOptions*) { c->white_black = GrayCodeOptions::WhiteBlack::kNone; }},
+      {"lowest bit 2, lsb first",
+       [](GrayCodeOptions* c, GrayDecodeOptions*) {
+         c->lowest_bit = 2;
+         c->msb_first = false;
+       }},
+      {"strict edges", [](GrayCodeOptions*, GrayDecodeOptions* o) { o->tolerate_edge_bit = false; }},
+      {"columns only, rows first",
+       [](GrayCodeOptions* c, GrayDecodeOptions*) {
+         c->rows = false;
+         c->columns_first = false;
+       }},
+  };
+#ifdef __SANITIZE_ADDRESS__
+  const std::vector<int> chosen = {0, 3, 4};  // the sanitizer pass: half the variants, every label still present
+#else
+  const std::vector<int> chosen = {0, 1, 2, 3, 4, 5};
+#endif
+  int checked_labels[8] = {};
+  for (const int index : chosen) {
+    const Variant& variant = variants[static_cast<size_t>(index)];
+    for (const int bit_depth : {8, 16}) {
+      GrayCodeOptions render = Projector(1024, 768);
+      GrayDecodeOptions options;
+      options.subpixel = false;
+      options.saturation = 0.8;
+      variant.apply(&render, &options);
+      Scene scene;
+      scene.width = 301;
+      scene.height = 229;
+      scene.supersampling = 2;
+      scene.bit_depth = bit_depth;
+      scene.gain_map = cv::Mat(scene.height, scene.width, CV_64FC1, cv::Scalar(1.0));
+      scene.gain_map(cv::Rect(20, 30, 40, 25)).setTo(0.02);
+      scene.gain_map(cv::Rect(150, 160, 30, 30)).setTo(1.3);
+      const std::vector<cv::Mat> frames = RenderCaptures(render, scene);
+      GrayCodeOptions code = render;
+      code.projector_width = 520;
+      code.projector_height = 600;
+      const CodeMap fast = DecodeGray(code, frames, options);
+      const CodeMap reference = ReferenceIntegerDecode(code, frames, options);
+      const std::string what = variant.name + ", " + std::to_string(bit_depth) + " bit";
+      EXPECT_EQ(CountDifferences(fast, reference), 0) << what;
+      for (int y = 0; y < reference.label.rows; ++y) {
+        for (int x = 0; x < reference.label.cols; ++x) ++checked_labels[reference.label.at<uint8_t>(y, x) & 7];
+      }
+    }
+  }
+  // The comparison covered every label.
+  for (const CodeLabel label : {CodeLabel::kValid, CodeLabel::kLowContrast, CodeLabel::kUncertainBit,
+                                CodeLabel::kOutOfRange, CodeLabel::kSaturated}) {
+    EXPECT_GT(checked_labels[static_cast<int>(label)], 100) << "label " << static_cast<int>(label);
+  }
 }
 
 // ---- Sub-pixel accuracy on realistic captures ----
