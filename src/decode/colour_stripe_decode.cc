@@ -190,11 +190,11 @@ void Align(const std::vector<int>& ids, const std::vector<int>& trans, const std
   matches->assign(reversed.rbegin(), reversed.rend());
 }
 
-// Keeps the matches that form runs of at least `min_run` (transitions stepping by one, camera gaps changing by
-// at most max_gap_ratio between neighbours). Where two neighbouring gaps disagree, the odd one is the one the
+// Keeps the matches that form runs of at least `min_run` (transitions stepping by one, camera gaps per projector
+// pixel changing by at most max_gap_ratio between neighbours). Where two neighbouring gaps disagree, the odd one is the one the
 // next gap does not confirm: an edge at an occlusion or shadow boundary is cut off the run, not the run at it.
-std::vector<Match> KeepRuns(const std::vector<Match>& matches, const std::vector<RowEdge>& edges, int min_run,
-                            double max_gap_ratio) {
+std::vector<Match> KeepRuns(const std::vector<Match>& matches, const std::vector<RowEdge>& edges,
+                            const std::vector<double>& column_of_transition, int min_run, double max_gap_ratio) {
   std::vector<Match> kept;
   size_t start = 0;
   const auto flush = [&](size_t end) {
@@ -202,6 +202,9 @@ std::vector<Match> KeepRuns(const std::vector<Match>& matches, const std::vector
     start = end;
   };
   const auto x = [&](size_t k) { return static_cast<double>(edges[static_cast<size_t>(matches[k].edge)].x); };
+  const auto u = [&](size_t k) { return column_of_transition[static_cast<size_t>(matches[k].transition)]; };
+  // Camera pixels per projector pixel between matches k - 1 and k (the gap, normalised by the projected one).
+  const auto gap_of = [&](size_t k) { return (x(k) - x(k - 1)) / (u(k) - u(k - 1)); };
   const auto consistent = [&](double a, double b) { return a <= max_gap_ratio * b && b <= max_gap_ratio * a; };
   for (size_t k = 1; k < matches.size(); ++k) {
     if (matches[k].transition != matches[k - 1].transition + 1) {
@@ -220,11 +223,11 @@ std::vector<Match> KeepRuns(const std::vector<Match>& matches, const std::vector
       continue;
     }
     if (k - start < 2) continue;
-    const double gap = x(k) - x(k - 1);
-    const double previous = x(k - 1) - x(k - 2);
+    const double gap = gap_of(k);
+    const double previous = gap_of(k - 1);
     if (consistent(gap, previous)) continue;
     const bool next_confirms = k + 1 < matches.size() && matches[k + 1].transition == matches[k].transition + 1 &&
-                               consistent(x(k + 1) - x(k), gap);
+                               consistent(gap_of(k + 1), gap);
     // The earlier gap is odd: cut before k - 1 (when it was the run's only gap, its first edge goes alone).
     flush(next_confirms ? k - 1 : k);
   }
@@ -232,19 +235,46 @@ std::vector<Match> KeepRuns(const std::vector<Match>& matches, const std::vector
   return kept;
 }
 
-// The sub-pixel crossing of f = sum_c s_c I_c between xi - 1 and xi + 2.
+// Per camera row, the camera column of the labelled edge of each transition (NaN where the row has none).
+std::vector<std::vector<float>> EdgeColumnsByTransition(const std::vector<std::vector<ColourEdge>>& rows,
+                                                        int num_transitions, int threads) {
+  const int height = static_cast<int>(rows.size());
+  std::vector<std::vector<float>> column_of(static_cast<size_t>(height));
+#pragma omp parallel for schedule(static) num_threads(threads)
+  for (int y = 0; y < height; ++y) {
+    std::vector<float>& columns = column_of[static_cast<size_t>(y)];
+    columns.assign(static_cast<size_t>(num_transitions), std::numeric_limits<float>::quiet_NaN());
+    for (const ColourEdge& edge : rows[static_cast<size_t>(y)]) {
+      if (edge.transition >= 0) columns[static_cast<size_t>(edge.transition)] = edge.x;
+    }
+  }
+  return column_of;
+}
+
+// The sub-pixel edge of f = sum_c s_c I_c (the channels that change, with their signs) near the gap between xi
+// and xi + 1: a blurred step (a Gaussian point spread) has a Gaussian derivative, so the vertex of the parabola
+// through the logarithms of f's three largest neighbouring differences is its centre (exact for a Gaussian
+// profile, whatever the edge's phase against the pixels; a crossing interpolated linearly between two pixels
+// locks toward the pixel boundary, by up to 0.13 px on the simulated rig).
 float SubpixelPosition(const std::vector<Eigen::Vector3f>& row, int xi, const int signs[3]) {
   const Eigen::Vector3f s(static_cast<float>(signs[0]), static_cast<float>(signs[1]), static_cast<float>(signs[2]));
   const int width = static_cast<int>(row.size());
   const auto f = [&](int x) { return s.dot(row[static_cast<size_t>(std::clamp(x, 0, width - 1))]); };
-  const float low = f(xi - 1);
-  const float high = f(xi + 2);
-  const float mid = 0.5f * (low + high);
-  for (int x = xi - 1; x < xi + 2; ++x) {
-    const float a = f(x), b = f(x + 1);
-    if (a < mid && b >= mid) return static_cast<float>(x) + (mid - a) / (b - a);
+  const auto g = [&](int x) { return f(x + 1) - f(x); };  // the difference at x + 0.5
+  int best = xi;
+  for (const int x : {xi - 1, xi + 1}) {
+    if (g(x) > g(best)) best = x;
   }
-  return static_cast<float>(xi) + 0.5f;
+  const float centre = g(best);
+  if (!(centre > 0)) return static_cast<float>(xi) + 0.5f;
+  const float floor = 1e-3f * centre;  // a neighbour at or below zero (the profile's foot or noise)
+  const float before = std::log(std::max(g(best - 1), floor));
+  const float here = std::log(centre);
+  const float after = std::log(std::max(g(best + 1), floor));
+  const float curvature = before - 2 * here + after;
+  float offset = 0;
+  if (curvature < 0) offset = std::clamp(0.5f * (before - after) / curvature, -0.5f, 0.5f);
+  return static_cast<float>(best) + 0.5f + offset;
 }
 
 }  // namespace
@@ -320,15 +350,18 @@ ColourStripeDecodeResult DecodeColourStripes(const ColourStripeOptions& pattern,
         << "colour response of another size or type";
   }
   const ColourStripeLayout layout = MakeColourStripeLayout(pattern);
-  const int num_transitions = layout.NumTransitions();
+  // The labelled boundaries (the transitions without spacing; stripe edges with it): "transitions" below.
+  const int num_transitions = layout.NumBoundaries();
   std::vector<int> pattern_of_transition(static_cast<size_t>(num_transitions));
-  std::vector<std::array<int, 3>> signs_of_transition(static_cast<size_t>(num_transitions));
+  std::vector<double> column_of_transition(static_cast<size_t>(num_transitions));
   for (int j = 0; j < num_transitions; ++j) {
-    TransitionSigns(layout, j, signs_of_transition[static_cast<size_t>(j)].data());
-    pattern_of_transition[static_cast<size_t>(j)] = SignPattern(signs_of_transition[static_cast<size_t>(j)].data());
+    const ColourStripeBoundary& boundary = layout.boundaries[static_cast<size_t>(j)];
+    pattern_of_transition[static_cast<size_t>(j)] = SignPattern(boundary.signs);
+    column_of_transition[static_cast<size_t>(j)] = boundary.column;
   }
-  const int min_run = options.min_run_edges > 0 ? options.min_run_edges : pattern.n;
-  const int min_run_extra = options.min_run_edges_extra > 0 ? options.min_run_edges_extra : pattern.n + 1;
+  const int shortest_unique = std::max(pattern.n, layout.unique_window);
+  const int min_run = options.min_run_edges > 0 ? options.min_run_edges : shortest_unique;
+  const int min_run_extra = options.min_run_edges_extra > 0 ? options.min_run_edges_extra : shortest_unique + 1;
   const float alpha = static_cast<float>(options.alpha);
   const float beta = static_cast<float>(options.beta);
   const float min_contrast = static_cast<float>(options.min_edge_contrast);
@@ -415,7 +448,7 @@ ColourStripeDecodeResult DecodeColourStripes(const ColourStripeOptions& pattern,
         if (ids.empty() || trans.empty()) break;
         Align(ids, trans, scores, pattern_of_transition, run_bonus, min_score, &dp, &matches);
         const std::vector<Match> kept =
-            KeepRuns(matches, edges, pass == 0 ? min_run : min_run_extra, options.max_gap_ratio);
+            KeepRuns(matches, edges, column_of_transition, pass == 0 ? min_run : min_run_extra, options.max_gap_ratio);
         if (kept.empty()) break;
         for (const Match& match : kept) {
           edge_transition[static_cast<size_t>(match.edge)] = match.transition;
@@ -434,11 +467,11 @@ ColourStripeDecodeResult DecodeColourStripes(const ColourStripeOptions& pattern,
         const int j = edge_transition[i];
         if (j >= 0) {
           edge.transition = j;
-          edge.u = static_cast<float>(layout.TransitionColumn(j));
+          edge.u = static_cast<float>(column_of_transition[static_cast<size_t>(j)]);
           edge.score = edge_score[i];
           edge.confidence = std::clamp(edge_score[i], 0.0f, 1.0f);
           edge.pass = edge_pass[i];
-          edge.x = SubpixelPosition(pixels, edges[i].xi, signs_of_transition[static_cast<size_t>(j)].data());
+          edge.x = SubpixelPosition(pixels, edges[i].xi, layout.boundaries[static_cast<size_t>(j)].signs);
         } else {
           edge.u = std::numeric_limits<float>::quiet_NaN();
           edge.x = static_cast<float>(edges[i].xi) + 0.5f;
@@ -449,16 +482,8 @@ ColourStripeDecodeResult DecodeColourStripes(const ColourStripeOptions& pattern,
 
   // 7. Vertical check: the same transition near the same column in the row above or below.
   if (options.vertical_check) {
-    std::vector<std::vector<float>> column_of(static_cast<size_t>(height));
+    const std::vector<std::vector<float>> column_of = EdgeColumnsByTransition(rows, num_transitions, threads);
     const float nan = std::numeric_limits<float>::quiet_NaN();
-#pragma omp parallel for schedule(static) num_threads(threads)
-    for (int y = 0; y < height; ++y) {
-      std::vector<float>& columns = column_of[static_cast<size_t>(y)];
-      columns.assign(static_cast<size_t>(num_transitions), nan);
-      for (const ColourEdge& edge : rows[static_cast<size_t>(y)]) {
-        if (edge.transition >= 0) columns[static_cast<size_t>(edge.transition)] = edge.x;
-      }
-    }
     const float shift = static_cast<float>(options.max_vertical_shift_px);
 #pragma omp parallel for schedule(static) num_threads(threads)
     for (int y = 0; y < height; ++y) {
@@ -483,15 +508,7 @@ ColourStripeDecodeResult DecodeColourStripes(const ColourStripeOptions& pattern,
   // Smoothing of sub-pixel positions along each transition's chain of edges in neighbouring rows.
   if (options.edge_smoothing_rows > 0) {
     const int half = options.edge_smoothing_rows;
-    const float nan = std::numeric_limits<float>::quiet_NaN();
-    std::vector<std::vector<float>> column_of(static_cast<size_t>(height));
-    for (int y = 0; y < height; ++y) {
-      std::vector<float>& columns = column_of[static_cast<size_t>(y)];
-      columns.assign(static_cast<size_t>(num_transitions), nan);
-      for (const ColourEdge& edge : rows[static_cast<size_t>(y)]) {
-        if (edge.transition >= 0) columns[static_cast<size_t>(edge.transition)] = edge.x;
-      }
-    }
+    const std::vector<std::vector<float>> column_of = EdgeColumnsByTransition(rows, num_transitions, threads);
     const float shift = static_cast<float>(options.max_vertical_shift_px);
 #pragma omp parallel for schedule(static) num_threads(threads)
     for (int y = 0; y < height; ++y) {
@@ -591,7 +608,7 @@ ColourLabelStats EvaluateColourLabels(const ColourStripeOptions& pattern, const 
     return static_cast<double>(true_u.at<float>(row, x));
   };
   ColourLabelStats stats;
-  const double width = pattern.stripe_width_px;
+  const double width = MakeColourStripeLayout(pattern).BoundaryPitch();
   for (const ColourEdge& edge : result.edges) {
     ++stats.detected;
     if (edge.transition < 0) continue;

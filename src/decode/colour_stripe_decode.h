@@ -1,6 +1,9 @@
 // One-shot decoding of de Bruijn colour stripes (pattern/colour_stripes.h) after Zhang, Curless & Seitz,
 // "Rapid shape acquisition using color structured light and multi-pass dynamic programming" (3DPVT 2002).
 //
+// "Transition j" below is boundary j of the layout (ColourStripeLayout::boundaries): the XOR transitions between
+// neighbouring stripes without spacing, each stripe's left and right edge against its black gaps with spacing.
+//
 // Per camera row (the stripes are vertical in the projector, the baseline horizontal, so a row crosses them):
 //  1. Edges. The image in linear fractions of full scale, I(x) = (red, green, blue). An edge lies between x and
 //     x + 1 where |I(x + 1) - I(x)|² is the maximum within 2 pixels each side (ties to the left) and its signed
@@ -21,20 +24,24 @@
 //     transition (edges may be skipped between them: spurious edges of texture or noise): a second table of
 //     alignments ending in a match of transition j carries the bonus. run_bonus = 0 is the paper's recursion.
 //  5. Validation. Matches are cut into runs: consecutive matches whose transitions step by one and whose camera
-//     gaps (between sub-pixel positions, step 8, from the edge's own signs) change by at most a factor
-//     max_gap_ratio from one to the next (an edge at an occlusion boundary is usually too near or too far), and
-//     with no edge between them of half their contrast or more (a skipped strong edge means a skewed alignment). Runs shorter than min_run_edges
-//     (default: the de Bruijn order n, the shortest unique window) are dropped.
+//     gaps (between sub-pixel positions, step 8, from the edge's own signs; divided by the projector gap between
+//     the two transitions' columns) change by at most a factor max_gap_ratio from one to the next (an edge at an
+//     occlusion boundary is usually too near or too far), and with no edge between them of half their contrast
+//     or more (a skipped strong edge means a skewed alignment). Runs shorter than min_run_edges are dropped
+//     (default: the shortest unique window, max(n, ColourStripeLayout::unique_window); n without spacing).
 //  6. Extra passes (up to num_passes in all): the DP again on the edges and transitions not in a kept run, in
 //     their order: it recovers segments that the ordering assumption lost (an occluder before a wall shows its
-//     stripes out of order). Their runs must be at least min_run_edges_extra long (default n + 1: among the
+//     stripes out of order). Their runs must be at least min_run_edges_extra long (default that + 1: among the
 //     leftovers, short chance runs are likelier). A pass that keeps no new run ends the loop.
 //  7. Vertical check: a kept edge needs an edge of the same transition within max_vertical_shift_px in the row
 //     above or below (else it is dropped); one-row accidents do not survive.
-//  8. Sub-pixel position: where sum_c s_c I_c(x) crosses the midpoint of its levels at x - 1 and x + 2 (linear
-//     interpolation between pixels), then averaged along the transition's chain over edge_smoothing_rows rows
-//     above and below (as the Gray decoder smooths along its edge chains). The edge's projector column is u_j
-//     (ColourStripeLayout::TransitionColumn). Confidence: the edge's score, in (0, 1].
+//  8. Sub-pixel position: of f(x) = sum_c s_c I_c(x) (the transition's changing channels with their signs), the
+//     vertex of the parabola through the logarithms of the three largest neighbouring differences f(x + 1) - f(x)
+//     around the edge (a Gaussian-blurred step has a Gaussian derivative: exact for it at any phase against the
+//     pixels; the linear mid-level crossing it replaced locked toward pixel boundaries by up to 0.13 px), then
+//     averaged along the transition's chain over edge_smoothing_rows rows above and below (as the Gray decoder
+//     smooths along its edge chains). The edge's projector column is u_j (ColourStripeLayout::boundaries).
+//     Confidence: the edge's score, in (0, 1].
 //
 // The CodeMap: u at the pixel nearest each kept edge (u_j moved to the pixel centre along the slope between the
 // edge and its run neighbour), and with `dense` also at every pixel between two neighbouring edges of one run
@@ -58,8 +65,8 @@ struct ColourStripeDecodeOptions {
   int num_passes = 3;               // DP passes (1 = the single-pass method)
   double run_bonus = 1.0;           // DP: added to a match that continues the previous one (0 = the paper's DP)
   double min_match_score = 0.1;     // DP: an edge matches a transition only with a higher score, in [-1, 1)
-  int min_run_edges = 0;            // validation: shortest kept run of edges; 0 = the pattern's order n
-  // The same for the extra passes, whose leftovers hold fewer true runs among more chances: 0 = n + 1.
+  int min_run_edges = 0;            // validation: shortest kept run of edges; 0 = the shortest unique window
+  // The same for the extra passes, whose leftovers hold fewer true runs among more chances: 0 = that + 1.
   int min_run_edges_extra = 0;
   double max_gap_ratio = 1.5;       // validation: the largest change of camera gap between neighbouring edges
   bool vertical_check = true;       // validation: an edge needs the same transition in the row above or below
@@ -120,8 +127,8 @@ ColourStripeDecodeResult DecodeColourStripes(const ColourStripeOptions& pattern,
 // Evaluation against a true projector-u map (CV_32FC1 of the image's size, NaN where unknown; SimRig truth) and
 // optionally a mask of lit pixels (CV_8UC1, non-zero where the projector lights the pixel; u of a shadowed pixel
 // is not what it shows): the true u at a labelled edge is interpolated between its two pixels (the nearer one
-// when they lie on different surfaces, |du| > 2 stripe widths, or only one is lit); a label is right when
-// |u_true - u_j| < stripe_width_px / 2.
+// when they lie on different surfaces, |du| > 2 boundary pitches, or only one is lit); a label is right when
+// |u_true - u_j| < pitch / 2 (pitch: ColourStripeLayout::BoundaryPitch, the stripe width without spacing).
 struct ColourLabelStats {
   int detected = 0;   // edges detected
   int labelled = 0;   // edges with a label

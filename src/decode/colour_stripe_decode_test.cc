@@ -60,25 +60,25 @@ void Print(const char* name, const ColourLabelStats& stats) {
               stats.labelled, stats.evaluated, stats.label_accuracy, stats.wrong_label_rate);
 }
 
-// The fraction of truly visible transitions (per row, the transitions whose column some lit pixel of the row
-// sees) that were labelled: coverage, so that a decoder that labels little cannot pass on accuracy alone.
+// The fraction of truly visible boundaries (per row, the boundaries whose column some lit pixel of the row
+// sees; the transitions without spacing) that were labelled: coverage, so that a decoder that labels little cannot pass on accuracy alone.
 double Coverage(const SimRig& rig, const ColourStripeOptions& pattern, const ColourStripeDecodeResult& result) {
   const ColourStripeLayout layout = MakeColourStripeLayout(pattern);
   const cv::Mat& u = rig.truth().u;
   const cv::Mat& label = rig.truth().label;
   long visible = 0, labelled = 0;
   std::vector<std::vector<char>> seen(static_cast<size_t>(u.rows),
-                                      std::vector<char>(static_cast<size_t>(layout.NumTransitions()), 0));
+                                      std::vector<char>(static_cast<size_t>(layout.NumBoundaries()), 0));
   for (int y = 0; y < u.rows; ++y) {
     for (int x = 2; x + 3 < u.cols; ++x) {
       const double a = u.at<float>(y, x), b = u.at<float>(y, x + 1);
       // Resolvable stripes only: at least 3 camera pixels a stripe.
-      if (!(std::isfinite(a) && std::isfinite(b)) || std::abs(b - a) > pattern.stripe_width_px / 3.0) continue;
+      if (!(std::isfinite(a) && std::isfinite(b)) || std::abs(b - a) > layout.BoundaryPitch() / 3.0) continue;
       bool lit = true;
       for (int k = -2; k <= 3; ++k) lit &= label.at<uint8_t>(y, x + k) == static_cast<uint8_t>(TruthLabel::kLit);
       if (!lit) continue;
-      for (int j = 0; j < layout.NumTransitions(); ++j) {
-        const double c = layout.TransitionColumn(j);
+      for (int j = 0; j < layout.NumBoundaries(); ++j) {
+        const double c = layout.boundaries[static_cast<size_t>(j)].column;
         if ((a - c) * (b - c) <= 0) seen[static_cast<size_t>(y)][static_cast<size_t>(j)] = 1;
       }
     }
@@ -111,6 +111,30 @@ TEST(ColourStripeDecodeTest, NeutralSphereAndStep) {
   }
 }
 
+// Stripes with black gaps between them (4 px stripes, 4 px gaps: 64 stripes fill the 512 columns): every stripe
+// edge against black is a boundary, the runs must be as long as the layout's unique window.
+TEST(ColourStripeDecodeTest, SpacedStripesOnTheNeutralSphere) {
+  ColourStripeOptions pattern = HalfPattern();
+  pattern.spacing_px = 4;
+  const SimRig rig(HalfRig("sphere"));
+  const Decoded decoded = RunDecode(rig, pattern);
+  Print("sphere, 4 px spacing", decoded.stats);
+  const double coverage = Coverage(rig, pattern, decoded.result);
+  std::printf("%-28s coverage of visible boundaries %.4f (unique window %d)\n", "sphere, 4 px spacing", coverage,
+              MakeColourStripeLayout(pattern).unique_window);
+  EXPECT_GT(decoded.stats.evaluated, 20000);
+  EXPECT_GE(decoded.stats.label_accuracy, 0.99);
+  EXPECT_LE(decoded.stats.wrong_label_rate, 0.005);
+  EXPECT_GE(coverage, 0.9);
+  // Every labelled edge carries the column of its boundary.
+  const ColourStripeLayout layout = MakeColourStripeLayout(pattern);
+  for (const ColourEdge& edge : decoded.result.edges) {
+    if (edge.transition < 0) continue;
+    ASSERT_LT(edge.transition, layout.NumBoundaries());
+    const ColourStripeBoundary& boundary = layout.boundaries[static_cast<size_t>(edge.transition)];
+    EXPECT_FLOAT_EQ(edge.u, static_cast<float>(boundary.column));
+  }
+}
 
 TEST(ColourStripeDecodeTest, TexturedAlbedo) {
   for (const char* texture : {"checker", "noise"}) {

@@ -2,6 +2,7 @@
 
 #include <algorithm>
 #include <optional>
+#include <set>
 
 #include <opencv2/core.hpp>
 
@@ -52,6 +53,25 @@ int IntParam(const PatternSequenceSpec& spec, const std::string& key, std::optio
   return *value;
 }
 
+// The shortest window length whose sign sequences are all unique among the boundaries' windows (0 = none).
+int UniqueWindow(const std::vector<ColourStripeBoundary>& boundaries) {
+  const int count = static_cast<int>(boundaries.size());
+  std::vector<int> code(static_cast<size_t>(count));
+  for (int b = 0; b < count; ++b) {
+    const int* s = boundaries[static_cast<size_t>(b)].signs;
+    code[static_cast<size_t>(b)] = (s[0] + 1) + 3 * (s[1] + 1) + 9 * (s[2] + 1);
+  }
+  for (int length = 1; length <= count; ++length) {
+    std::set<std::vector<int>> windows;
+    bool unique = true;
+    for (int b = 0; b + length <= count && unique; ++b) {
+      unique = windows.emplace(code.begin() + b, code.begin() + b + length).second;
+    }
+    if (unique) return length;
+  }
+  return 0;
+}
+
 cv::Vec3b Bgr(int colour) {
   return cv::Vec3b((colour & 4) ? 255 : 0, (colour & 2) ? 255 : 0, (colour & 1) ? 255 : 0);
 }
@@ -70,6 +90,7 @@ std::string ColourStripeOptions::Check() const {
                      "k^n = " + std::to_string(k) + "^" + std::to_string(n) + " exceeds " +
                          std::to_string(kMaxSequenceLength) + " transitions");
   STRIA_CHECK_OPTION_GE(stripe_width_px, 1);
+  STRIA_CHECK_OPTION_GE(spacing_px, 0);
   STRIA_CHECK_OPTION_GE(first_column, -1);
   STRIA_CHECK_OPTION_LT(first_column, projector_width);
   STRIA_CHECK_OPTION_GE(first_colour, 0);
@@ -91,20 +112,43 @@ ColourStripeLayout MakeColourStripeLayout(const ColourStripeOptions& options) {
   std::vector<int> symbols = DeBruijnSequence(options.k, options.n);
   for (int i = 0; i + 1 < options.n; ++i) symbols.push_back(symbols[static_cast<size_t>(i)]);  // linearise
   const int w = options.stripe_width_px;
-  const int full_width = static_cast<int>(symbols.size() + 1) * w;
+  const int pitch = w + options.spacing_px;
+  const int full_width = static_cast<int>(symbols.size() + 1) * pitch - options.spacing_px;
   ColourStripeLayout layout;
   layout.stripe_width_px = w;
+  layout.spacing_px = options.spacing_px;
   layout.first_column =
       options.first_column >= 0 ? options.first_column : std::max(0, (options.projector_width - full_width) / 2);
   // Stripes that begin inside the projector.
   const int num_stripes = std::min(static_cast<int>(symbols.size()) + 1,
-                                   (options.projector_width - layout.first_column + w - 1) / w);
+                                   (options.projector_width - layout.first_column + pitch - 1) / pitch);
   layout.colours.push_back(options.first_colour);
   for (int s = 1; s < num_stripes; ++s) {
     const int d = symbols[static_cast<size_t>(s - 1)] + 1;
     layout.transitions.push_back(d);
     layout.colours.push_back(layout.colours.back() ^ d);
   }
+  const auto add_boundary = [&](double column, int before, int after) {
+    ColourStripeBoundary boundary;
+    boundary.column = column;
+    for (int c = 0; c < 3; ++c) boundary.signs[c] = ((after >> c) & 1) - ((before >> c) & 1);
+    layout.boundaries.push_back(boundary);
+  };
+  if (options.spacing_px == 0) {
+    for (int j = 0; j < layout.NumTransitions(); ++j) {
+      add_boundary(layout.TransitionColumn(j), layout.colours[static_cast<size_t>(j)],
+                   layout.colours[static_cast<size_t>(j) + 1]);
+    }
+  } else {
+    for (int s = 0; s < num_stripes; ++s) {
+      const int colour = layout.colours[static_cast<size_t>(s)];
+      if (colour == 0) continue;
+      const double left = layout.first_column + static_cast<double>(s) * pitch - 0.5;
+      add_boundary(left, 0, colour);
+      add_boundary(left + w, colour, 0);
+    }
+  }
+  layout.unique_window = UniqueWindow(layout.boundaries);
   return layout;
 }
 
@@ -134,9 +178,13 @@ cv::Mat RenderColourStripeFrame(const ColourStripeOptions& options, int index) {
   }
   const ColourStripeLayout layout = MakeColourStripeLayout(options);
   std::vector<cv::Vec3b> row(static_cast<size_t>(options.projector_width), cv::Vec3b(0, 0, 0));
+  const int pitch = layout.stripe_width_px + layout.spacing_px;
   for (int x = layout.first_column; x < options.projector_width; ++x) {
-    const int s = (x - layout.first_column) / layout.stripe_width_px;
-    if (s < static_cast<int>(layout.colours.size())) row[static_cast<size_t>(x)] = Bgr(layout.colours[s]);
+    const int s = (x - layout.first_column) / pitch;
+    const bool in_stripe = (x - layout.first_column) % pitch < layout.stripe_width_px;
+    if (in_stripe && s < static_cast<int>(layout.colours.size())) {
+      row[static_cast<size_t>(x)] = Bgr(layout.colours[static_cast<size_t>(s)]);
+    }
   }
   for (int y = 0; y < image.rows; ++y) std::copy(row.begin(), row.end(), image.ptr<cv::Vec3b>(y));
   return image;
@@ -151,6 +199,7 @@ PatternSequenceSpec ToSpec(const ColourStripeOptions& options) {
   spec.params["k"] = std::to_string(options.k);
   spec.params["n"] = std::to_string(options.n);
   spec.params["stripe_width_px"] = std::to_string(options.stripe_width_px);
+  if (options.spacing_px > 0) spec.params["spacing_px"] = std::to_string(options.spacing_px);
   spec.params["first_column"] = std::to_string(options.first_column);
   spec.params["first_colour"] = std::to_string(options.first_colour);
   spec.params["calibration_frames"] = options.calibration_frames ? "true" : "false";
@@ -168,6 +217,7 @@ ColourStripeOptions ColourStripeOptionsFromSpec(const PatternSequenceSpec& spec)
   options.k = IntParam(spec, "k", defaults.k);
   options.n = IntParam(spec, "n", defaults.n);
   options.stripe_width_px = IntParam(spec, "stripe_width_px", defaults.stripe_width_px);
+  options.spacing_px = IntParam(spec, "spacing_px", defaults.spacing_px);
   options.first_column = IntParam(spec, "first_column", defaults.first_column);
   options.first_colour = IntParam(spec, "first_colour", defaults.first_colour);
   const std::string calibration = FindParam(spec, "calibration_frames").value_or("false");

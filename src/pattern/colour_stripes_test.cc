@@ -1,5 +1,6 @@
 #include "pattern/colour_stripes.h"
 
+#include <cstdio>
 #include <map>
 #include <set>
 
@@ -85,6 +86,77 @@ TEST(ColourStripesTest, RenderedImageMatchesLayout) {
   const ColourStripeLayout narrow = MakeColourStripeLayout(options);
   EXPECT_EQ(narrow.first_column, 0);
   EXPECT_EQ(narrow.colours.size(), 43u);  // ceil(300 / 7)
+}
+
+// Without spacing the boundaries are the transitions; with spacing every non-black stripe has a left and a right
+// edge against black, at the columns where the rendered image changes, and a longer unique window.
+TEST(ColourStripesTest, SpacedLayoutHasTwoBoundariesPerStripe) {
+  ColourStripeOptions options;
+  options.projector_width = 1024;
+  options.projector_height = 3;
+  const ColourStripeLayout plain = MakeColourStripeLayout(options);
+  ASSERT_EQ(plain.NumBoundaries(), plain.NumTransitions());
+  for (int j = 0; j < plain.NumTransitions(); ++j) {
+    int signs[3];
+    TransitionSigns(plain, j, signs);
+    EXPECT_DOUBLE_EQ(plain.boundaries[static_cast<size_t>(j)].column, plain.TransitionColumn(j));
+    for (int c = 0; c < 3; ++c) EXPECT_EQ(plain.boundaries[static_cast<size_t>(j)].signs[c], signs[c]);
+  }
+  EXPECT_EQ(plain.BoundaryPitch(), 8);
+  EXPECT_LE(plain.unique_window, options.n);
+
+  options.stripe_width_px = 5;
+  options.spacing_px = 3;
+  const ColourStripeLayout spaced = MakeColourStripeLayout(options);
+  EXPECT_EQ(spaced.colours.size(), 128u);  // 128 * 8 - 3 = 1021 columns: all fit
+  EXPECT_EQ(spaced.first_column, 1);       // centred
+  EXPECT_EQ(spaced.BoundaryPitch(), 3);
+  int non_black = 0;
+  for (const int colour : spaced.colours) non_black += colour != 0;
+  ASSERT_EQ(spaced.NumBoundaries(), 2 * non_black);
+  // The rendered row changes exactly at the boundaries (between columns column - 0.5 and column + 0.5), with the
+  // boundaries' signs, and nowhere else.
+  const cv::Mat image = RenderColourStripeFrame(options, 0);
+  std::map<int, const ColourStripeBoundary*> at;  // left pixel of the change -> boundary
+  for (const ColourStripeBoundary& b : spaced.boundaries) at[static_cast<int>(b.column - 0.5)] = &b;
+  int changes = 0;
+  for (int x = 0; x + 1 < image.cols; ++x) {
+    const cv::Vec3b a = image.at<cv::Vec3b>(1, x), b = image.at<cv::Vec3b>(1, x + 1);
+    if (a == b) continue;
+    ++changes;
+    ASSERT_TRUE(at.count(x)) << "change between columns " << x << " and " << x + 1;
+    for (int c = 0; c < 3; ++c) {
+      EXPECT_EQ(at[x]->signs[c], (b[2 - c] > a[2 - c]) - (b[2 - c] < a[2 - c])) << x << " channel " << c;
+    }
+  }
+  EXPECT_EQ(changes, spaced.NumBoundaries());
+  // unique_window is the shortest length whose windows of boundary signs are all unique.
+  const auto unique = [&](int length) {
+    std::set<std::vector<int>> windows;
+    for (int b = 0; b + length <= spaced.NumBoundaries(); ++b) {
+      std::vector<int> window;
+      for (int i = b; i < b + length; ++i) {
+        const int* s = spaced.boundaries[static_cast<size_t>(i)].signs;
+        window.push_back(s[0] + 3 * s[1] + 9 * s[2]);
+      }
+      if (!windows.insert(window).second) return false;
+    }
+    return true;
+  };
+  ASSERT_GT(spaced.unique_window, 1);
+  EXPECT_TRUE(unique(spaced.unique_window));
+  EXPECT_FALSE(unique(spaced.unique_window - 1));
+  std::printf("spaced 5+3 px: %d boundaries, unique window %d (unspaced: %d)\n", spaced.NumBoundaries(),
+              spaced.unique_window, plain.unique_window);
+
+  // The spec carries spacing_px (only when non-zero, so unspaced specs stay as before).
+  EXPECT_EQ(ToSpec(ColourStripeOptions{}).params.count("spacing_px"), 0u);
+  const PatternSequenceSpec spec = ToSpec(options);
+  EXPECT_EQ(spec.params.at("spacing_px"), "3");
+  EXPECT_EQ(ColourStripeOptionsFromSpec(spec).spacing_px, 3);
+  EXPECT_EQ(cv::norm(RenderPattern(spec, 0), image, cv::NORM_INF), 0);
+  options.spacing_px = -1;
+  EXPECT_THAT(options.Check(), HasSubstr("spacing_px"));
 }
 
 TEST(ColourStripesTest, SpecRoundTripAndCalibrationFrames) {

@@ -81,10 +81,21 @@ TEST(ColourEdgesTest, PlaneDepthNoiseComparedWithGrayCode) {
               gray_noise.gross, colour_noise.rms_mm / gray_noise.rms_mm);
   EXPECT_GT(colour_noise.points, 20000);
   EXPECT_LT(colour_noise.gross, colour_noise.points / 1000);
-  EXPECT_LT(colour_noise.rms_mm, 0.12);
-  // Issue 5 aims at <= 2x Gray code's noise. Measured (seed 5): 0.094 vs 0.036 mm, 2.6x: the aim is NOT met yet
-  // (one frame against 18; see docs/colour-stripes.md). This bound guards the measured level.
-  EXPECT_LT(colour_noise.rms_mm, 3.0 * gray_noise.rms_mm);
+  EXPECT_LT(colour_noise.rms_mm, 0.07);
+  // Issue 5 aims at <= 2x Gray code's noise. Measured (seed 5): 0.053 vs 0.036 mm, 1.46x, with the Gaussian
+  // (log-parabola) sub-pixel edge; the linear mid-level crossing it replaced gave 0.094 mm, 2.6x.
+  EXPECT_LT(colour_noise.rms_mm, 2.0 * gray_noise.rms_mm);
+
+  // Spaced stripes (4 px stripes, 4 px black gaps), end to end: pattern, render, decode, triangulate.
+  stripes.spacing_px = 4;
+  const DepthResult spaced = TriangulateColourEdges(
+      options.rig, DecodeColourStripes(stripes, rig.Render(RenderColourStripeFrame(stripes, 0), 0)));
+  const PlaneNoise spaced_noise = NoiseToPlane(rig, spaced);
+  std::printf("plane depth noise, 4 px stripes with 4 px spacing: %.4f mm (%d points, %d > 1 mm)\n",
+              spaced_noise.rms_mm, spaced_noise.points, spaced_noise.gross);
+  EXPECT_GT(spaced_noise.points, 20000);
+  EXPECT_LT(spaced_noise.gross, spaced_noise.points / 1000);
+  EXPECT_LT(spaced_noise.rms_mm, 0.07);
 }
 
 // The edge points agree with the CodeMap path (Triangulate on the decoder's u at pixel centres) to within the
