@@ -27,7 +27,8 @@ camera:
   settle_frames: 2           # frames discarded after the controls are set
 
 projector:
-  kind: display              # display (an X output, window placed pixel for pixel), lightcrafter (DLPC350 over USB), sim
+  kind: display              # display (an X output, window placed pixel for pixel), lightcrafter (DLPC350 over USB),
+                             # v4l2_output (a V4L2 output node; vivid's loop in CI), sim
   # display: the XRandR output and its geometry in the X screen, as `stria devices` prints them. The output must
   # exist with exactly this geometry, or the scan does not start.
   output: HDMI-1             # example
@@ -42,6 +43,14 @@ projector:
   # led_red: 100
   # led_green: 100
   # led_blue: 100
+  # v4l2_output: the output node, the size asked for (the driver's is used), formats, mmap buffers (queue depth
+  # adds latency: keep 2-3), and the longest wait for the output to take a pattern
+  # device: /dev/video1
+  # width: 640
+  # height: 480
+  # pixel_formats: [GREY, YUYV]
+  # buffers: 3
+  # show_timeout_ms: 2000
 
 sync:
   policy: software           # software (latency-gated) or hardware (LightCrafter TRIG_OUT to the camera trigger)
@@ -54,6 +63,8 @@ sync:
 
 patterns:
   family: gray               # the projector's size is filled in; params override GrayCodeOptions keys
+  # family: colour-stripes   # one colour frame (docs/colour-stripes.md): needs a colour camera format (YUYV,
+  #                          # Bayer, MJPG) and a display projector; params: stripe_width_px, spacing_px, k, n
   # params: {columns: "true", rows: "true", inverses: "true"}
 
 # calibration: station-calibration.yaml   # recorded with every scan (copied into the session)

@@ -19,3 +19,4 @@ sim:
   fps: 30
   timestamp_soe: true        # false: end-of-frame timestamps, as vivid gives
   # faults: [{kind: enodev, sequence: 60}]   # unplug the camera at frame 60 (also eintr, eagain, error, eio, drop)
+  # replug_after_ms: 1500      # after an unplug the camera comes back this long after it was closed (-1 = never)

@@ -43,15 +43,20 @@ stria_add_test(MODULE capture NAME v4l2_camera_test SRCS v4l2_camera_test.cc LIN
 target_sources(stria_capture PRIVATE sync.cc)
 stria_add_test(MODULE capture NAME sync_test SRCS sync_test.cc LINK_LIBS stria_capture)
 target_sources(stria_capture PRIVATE station.cc)
+# A V4L2 output node as a projector (vivid's output-to-capture loop in the QEMU guest; docs/devices.md).
+target_sources(stria_capture PRIVATE v4l2_output_projector.cc)
+target_link_libraries(stria_capture PRIVATE Threads::Threads)
+stria_add_test(MODULE capture NAME v4l2_output_projector_test SRCS v4l2_output_projector_test.cc
+               LINK_LIBS stria_capture)
 # The QEMU vivid test: the real V4l2Camera against the kernel's vivid driver in a guest (qemu/run-vivid-test;
 # skipped with the reason when qemu or the kernel is absent).
 if(STRIA_BUILD_TESTS)
   add_executable(vivid_check qemu/vivid_check.cc)
-  target_link_libraries(vivid_check PRIVATE stria_capture)
+  target_link_libraries(vivid_check PRIVATE stria_pipeline stria_decode stria_capture)
   target_link_options(vivid_check PRIVATE -Wl,--as-needed)
   stria_target_defaults(vivid_check)
   add_test(NAME capture/vivid_qemu
            COMMAND ${CMAKE_CURRENT_SOURCE_DIR}/qemu/run-vivid-test ${PROJECT_BINARY_DIR}/qemu-vivid
                    $<TARGET_FILE:vivid_check>)
-  set_tests_properties(capture/vivid_qemu PROPERTIES SKIP_RETURN_CODE 77 TIMEOUT 300)
+  set_tests_properties(capture/vivid_qemu PROPERTIES SKIP_RETURN_CODE 77 TIMEOUT 600)
 endif()

@@ -11,6 +11,7 @@
 
 #include <opencv2/core.hpp>
 #include <opencv2/imgcodecs.hpp>
+#include <opencv2/imgproc.hpp>
 
 #include "util/error.h"
 
@@ -32,6 +33,37 @@ int BytesPerPixel(uint32_t fourcc) {
     default:
       return 1;
   }
+}
+
+// The BGR channel (0 blue, 1 green, 2 red) behind the colour filter at (y, x) of an 8-bit Bayer format, -1 for
+// other formats.
+int BayerChannel(uint32_t fourcc, int y, int x) {
+  const char* pattern = nullptr;  // the 2x2 tile, row by row
+  switch (fourcc) {
+    case V4L2_PIX_FMT_SRGGB8: pattern = "RGGB"; break;
+    case V4L2_PIX_FMT_SBGGR8: pattern = "BGGR"; break;
+    case V4L2_PIX_FMT_SGRBG8: pattern = "GRBG"; break;
+    case V4L2_PIX_FMT_SGBRG8: pattern = "GBRG"; break;
+    default: return -1;
+  }
+  const char filter = pattern[2 * (y % 2) + x % 2];
+  return filter == 'B' ? 0 : (filter == 'G' ? 1 : 2);
+}
+
+// Pixel x of a YUYV row from BGR (BT.601, studio range: what OpenCV's COLOR_YUV2BGR_YUYV inverts): its luma, and
+// the chroma of its pair (U at even x, V at odd x) from the pair's mean colour.
+void EncodeYuyvPixel(const cv::Mat& bgr, int y, int x, uint8_t* row) {
+  const auto at = [&](int column) {
+    const cv::Vec3b p = bgr.at<cv::Vec3b>(y, std::min(column, bgr.cols - 1));
+    return cv::Vec3d(p[2], p[1], p[0]);  // r, g, b
+  };
+  const cv::Vec3d own = at(x);
+  const int first = x - x % 2;
+  const cv::Vec3d pair = 0.5 * (at(first) + at(first + 1));
+  const auto clamp8 = [](double v) { return static_cast<uint8_t>(std::clamp(std::lround(v), 0L, 255L)); };
+  row[2 * x] = clamp8(16 + 0.257 * own[0] + 0.504 * own[1] + 0.098 * own[2]);
+  row[2 * x + 1] = x % 2 == 0 ? clamp8(128 - 0.148 * pair[0] - 0.291 * pair[1] + 0.439 * pair[2])
+                              : clamp8(128 + 0.439 * pair[0] - 0.368 * pair[1] - 0.071 * pair[2]);
 }
 
 cv::Mat DefaultSource(int64_t /*exposure_start_ns*/, int64_t sequence, cv::Size size) {
@@ -122,6 +154,7 @@ FakeV4l2Device::~FakeV4l2Device() = default;
 void FakeV4l2Device::Replug() {
   for (const auto& [fd, is_event] : fds_) STRIA_CHECK(is_event) << "Replug with descriptor " << fd << " open";
   gone_ = false;
+  gone_closed_at_ns_ = -1;
   *state_ = State{};
   FakeV4l2Device fresh(options_, clock_);
   std::swap(state_, fresh.state_);
@@ -165,8 +198,20 @@ void FakeV4l2Device::ConsumeFault(FakeFaultKind kind, int64_t sequence) {
 
 void FakeV4l2Device::FillBuffer(Buffer& buffer, int64_t sequence, int64_t exposure_start_ns) {
   State& s = *state_;
-  const cv::Mat content = source_(exposure_start_ns, sequence, cv::Size(s.width, s.height));
-  STRIA_CHECK(content.rows == s.height && content.cols == s.width && content.channels() == 1);
+  cv::Mat content = source_(exposure_start_ns, sequence, cv::Size(s.width, s.height));
+  STRIA_CHECK(content.rows == s.height && content.cols == s.width &&
+              (content.channels() == 1 || content.channels() == 3));
+  cv::Mat bgr8;  // colour content, 8 bits
+  if (content.channels() == 3) {
+    if (content.depth() == CV_16U) {
+      content.convertTo(bgr8, CV_8U, 1.0 / 257.0);
+    } else {
+      bgr8 = content;
+    }
+    cv::Mat luma;
+    cv::cvtColor(content, luma, cv::COLOR_BGR2GRAY);  // what a grey format shows of a colour scene
+    content = luma;
+  }
   cv::Mat grey8;
   cv::Mat grey16;
   if (content.depth() == CV_16U) {
@@ -189,17 +234,23 @@ void FakeV4l2Device::FillBuffer(Buffer& buffer, int64_t sequence, int64_t exposu
           break;
         }
         case V4L2_PIX_FMT_YUYV:
-          row[2 * x] = grey8.at<uint8_t>(y, x);
-          row[2 * x + 1] = 128;
+          if (bgr8.empty()) {
+            row[2 * x] = grey8.at<uint8_t>(y, x);
+            row[2 * x + 1] = 128;
+          } else {
+            EncodeYuyvPixel(bgr8, y, x, row);
+          }
           break;
-        default:  // GREY and Bayer: a grey scene gives the same value behind every colour filter
-          row[x] = grey8.at<uint8_t>(y, x);
+        default: {  // GREY and Bayer: a grey scene gives the same value behind every colour filter
+          const int channel = bgr8.empty() ? -1 : BayerChannel(s.fourcc, y, x);
+          row[x] = channel < 0 ? grey8.at<uint8_t>(y, x) : bgr8.at<cv::Vec3b>(y, x)[channel];
+        }
       }
     }
   }
   if (s.fourcc == V4L2_PIX_FMT_MJPEG) {
     std::vector<uint8_t> jpeg;
-    cv::imencode(".jpg", grey8, jpeg, {cv::IMWRITE_JPEG_QUALITY, 98});
+    cv::imencode(".jpg", bgr8.empty() ? grey8 : bgr8, jpeg, {cv::IMWRITE_JPEG_QUALITY, 98});
     STRIA_CHECK_LE(jpeg.size(), buffer.memory.size());
     std::copy(jpeg.begin(), jpeg.end(), buffer.memory.begin());
     buffer.bytesused = static_cast<uint32_t>(jpeg.size());
@@ -234,9 +285,17 @@ void FakeV4l2Device::Produce() {
   }
 }
 
+bool FakeV4l2Device::MaybeReplug() {
+  if (!gone_) return true;
+  if (options_.replug_after_ms < 0 || gone_closed_at_ns_ < 0) return false;
+  if (clock_->NowNs() < gone_closed_at_ns_ + static_cast<int64_t>(options_.replug_after_ms * 1e6)) return false;
+  Replug();
+  return true;
+}
+
 int FakeV4l2Device::Open(const std::string& path, int /*flags*/) {
   if (path != options_.path && (options_.by_id.empty() || path != options_.by_id)) return -ENOENT;
-  if (gone_) return -ENOENT;
+  if (!MaybeReplug()) return -ENOENT;
   const int fd = next_fd_++;
   fds_[fd] = false;
   return fd;
@@ -245,6 +304,10 @@ int FakeV4l2Device::Open(const std::string& path, int /*flags*/) {
 int FakeV4l2Device::Close(int fd) {
   if (fds_.erase(fd) == 0) return -EBADF;
   eventfd_counters_.erase(fd);
+  if (gone_ && gone_closed_at_ns_ < 0 &&
+      std::none_of(fds_.begin(), fds_.end(), [](const auto& entry) { return !entry.second; })) {
+    gone_closed_at_ns_ = clock_->NowNs();
+  }
   return 0;
 }
 
@@ -468,6 +531,7 @@ int FakeV4l2Device::DeviceIoctl(unsigned long request, void* arg) {
         const int index = s.done.front();
         const int64_t sequence = s.buffers[index].sequence;
         if (FindFault(FakeFaultKind::kEnodev, sequence) != nullptr) {
+          ConsumeFault(FakeFaultKind::kEnodev, sequence);  // unplugged once; gone_ keeps every call failing
           gone_ = true;
           return -ENODEV;
         }
@@ -633,7 +697,7 @@ int64_t FakeV4l2Device::Read(int fd, void* data, size_t size) {
 std::vector<std::string> FakeV4l2Device::ListFolder(const std::string& folder) {
   auto base = [](const std::string& path) { return path.substr(path.find_last_of('/') + 1); };
   auto parent = [](const std::string& path) { return path.substr(0, path.find_last_of('/')); };
-  if (gone_) return {};
+  if (!MaybeReplug()) return {};
   if (folder == parent(options_.path)) return {base(options_.path)};
   if (!options_.by_id.empty() && folder == parent(options_.by_id)) return {base(options_.by_id)};
   return {};

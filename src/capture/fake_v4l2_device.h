@@ -77,6 +77,9 @@ struct FakeV4l2DeviceOptions {
   int row_padding_bytes = 0;               // added to bytesperline
   bool timestamp_soe = true;               // V4L2_BUF_FLAG_TSTAMP_SRC_SOE (uvcvideo) or EOF (vivid's default)
   bool metadata_node = false;              // the device is a UVC metadata node (no VIDEO_CAPTURE)
+  // After an unplug (kEnodev) the device comes back by itself this many milliseconds (virtual clock) after its
+  // last descriptor was closed, as a replugged camera's node and by-id link return; -1 = only Replug() does it.
+  double replug_after_ms = -1;
 };
 
 // The controls of a typical UVC webcam: auto exposure (menu, manual = 1), exposure time absolute (3..2047, unit
@@ -86,7 +89,9 @@ std::vector<FakeV4l2Control> DefaultUvcControls();
 
 class FakeV4l2Device final : public V4l2Io {
  public:
-  // Content of a frame (grey, CV_8UC1 or CV_16UC1 at the current size) exposed from `exposure_start_ns`.
+  // Content of a frame (grey CV_8UC1 or CV_16UC1, or BGR CV_8UC3 or CV_16UC3, at the current size) exposed from
+  // `exposure_start_ns`. Colour content is encoded as a colour sensor would: YUYV (BT.601 studio range, chroma
+  // of each pixel pair), Bayer (the filter's channel at each site), MJPG (colour JPEG); GREY and Y16 get its luma.
   using FrameSource = std::function<cv::Mat(int64_t exposure_start_ns, int64_t sequence, cv::Size size)>;
 
   // `clock` must outlive the device. The default source draws a horizontal ramp offset by the sequence.
@@ -140,6 +145,8 @@ class FakeV4l2Device final : public V4l2Io {
   std::map<int, uint64_t> eventfd_counters_;
   int next_fd_ = 100;
   bool gone_ = false;
+  int64_t gone_closed_at_ns_ = -1;  // when the last device descriptor closed after the unplug
+  bool MaybeReplug();               // options_.replug_after_ms: true when the device is (back) in
   int num_streamons_ = 0;
   int num_mapped_ = 0;
   int64_t next_sequence_ = 0;

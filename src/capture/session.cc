@@ -244,6 +244,40 @@ std::vector<FrameRecord> ParseFrames(const YAML::Node& node, const PatternSequen
   return frames;
 }
 
+// The `empty_scene` list: {file, pattern} entries, each pattern at most once.
+std::vector<FrameRecord> ParseEmptyScene(const YAML::Node& node, const PatternSequenceSpec& patterns,
+                                         int num_patterns, const std::string& where) {
+  std::vector<FrameRecord> frames;
+  if (!node.IsDefined() || node.IsNull()) return frames;
+  if (!node.IsSequence()) {
+    ThrowManifestError(where, node, "key 'empty_scene' must be a list of {file, pattern} entries");
+  }
+  std::map<int, int> line_of_pattern;
+  for (size_t i = 0; i < node.size(); ++i) {
+    const YAML::Node entry = node[i];
+    MapReader reader(entry, "empty_scene[" + std::to_string(i) + "]", where);
+    FrameRecord frame;
+    frame.file = reader.Required<std::string>("file", "a file path");
+    if (frame.file.empty()) reader.Fail("file", "key " + Quoted(reader.KeyPath("file")) + " is empty");
+    frame.pattern = reader.Required<int>("pattern", "an integer");
+    if (frame.pattern < 0 || frame.pattern >= num_patterns) {
+      reader.Fail("pattern", "empty-scene frame " + Quoted(frame.file) + " shows pattern " +
+                                 std::to_string(frame.pattern) + ", but the '" + patterns.family +
+                                 "' sequence has patterns 0 to " + std::to_string(num_patterns - 1));
+    }
+    reader.WarnAboutUnknownKeys();
+    const auto [first, inserted] = line_of_pattern.emplace(frame.pattern, Line(entry));
+    if (!inserted) {
+      ThrowManifestError(where, entry,
+                         "empty-scene frame " + Quoted(frame.file) + " repeats pattern " +
+                             std::to_string(frame.pattern) + " already listed at line " +
+                             std::to_string(first->second));
+    }
+    frames.push_back(std::move(frame));
+  }
+  return frames;
+}
+
 // Doubles in their shortest exact form ("0.1", not "0.10000000000000001").
 std::string DoubleText(double value) {
   char buffer[32];
@@ -363,6 +397,17 @@ std::string ManifestToYaml(const SessionManifest& manifest) {
     out << YAML::EndMap;
   }
 
+  if (!manifest.empty_scene.empty()) {
+    out << YAML::Key << "empty_scene" << YAML::Value << YAML::BeginSeq;
+    for (const FrameRecord& frame : manifest.empty_scene) {
+      out << YAML::Flow << YAML::BeginMap;
+      out << YAML::Key << "file" << YAML::Value << frame.file;
+      out << YAML::Key << "pattern" << YAML::Value << frame.pattern;
+      out << YAML::EndMap;
+    }
+    out << YAML::EndSeq;
+  }
+
   out << YAML::Key << "frames" << YAML::Value;
   if (manifest.frames.empty()) {
     out << YAML::Flow << YAML::BeginSeq << YAML::EndSeq;
@@ -445,6 +490,7 @@ SessionManifest ParseManifest(const std::string& yaml_text, const std::string& w
       }
       turntable.WarnAboutUnknownKeys();
     }
+    manifest.empty_scene = ParseEmptyScene(top.Find("empty_scene"), manifest.patterns, num_patterns, where);
     manifest.frames = ParseFrames(top.Require("frames"), manifest.patterns, num_patterns, where);
     top.WarnAboutUnknownKeys();
     return manifest;
@@ -534,6 +580,33 @@ void SessionWriter::AddFrame(int pattern, const cv::Mat& image, int view, int64_
   }
 }
 
+void SessionWriter::AddEmptySceneFrame(int pattern, const cv::Mat& image) {
+  const CameraInfo& camera = manifest_.camera;
+  STRIA_CHECK(!closed_) << "AddEmptySceneFrame after Finish or Abort";
+  STRIA_CHECK(pattern >= 0 && pattern < num_patterns_) << "pattern " << pattern << " of " << num_patterns_;
+  STRIA_CHECK(image.cols == camera.width && image.rows == camera.height)
+      << "image " << image.cols << "x" << image.rows << ", camera " << camera.width << "x" << camera.height;
+  STRIA_CHECK_EQ(BitDepthOf(image), camera.bit_depth);
+  STRIA_CHECK_EQ(image.channels(), camera.channels);
+  for (const FrameRecord& frame : manifest_.empty_scene) {
+    STRIA_CHECK(frame.pattern != pattern) << "the empty scene already has a frame of pattern " << pattern;
+  }
+  char index[16];
+  std::snprintf(index, sizeof(index), "%03d", pattern);
+  FrameRecord frame;
+  frame.file = std::string(kFramesFolder) + "/empty_" + index + "_" +
+               FileNamePart(PatternName(manifest_.patterns, pattern)) + ".png";
+  frame.pattern = pattern;
+  WritePng((fs::path(folder_) / frame.file).string(), image);
+  manifest_.empty_scene.push_back(std::move(frame));
+  try {
+    WriteManifest();
+  } catch (...) {
+    manifest_.empty_scene.pop_back();
+    throw;
+  }
+}
+
 void SessionWriter::Finish() {
   STRIA_CHECK(!closed_) << "Finish after Finish or Abort";
   if (manifest_.frames.empty()) {
@@ -588,6 +661,16 @@ Session Session::Open(const std::string& folder) {
   Session session;
   session.folder_ = folder;
   session.manifest_ = ParseManifest(ReadFile(manifest_path), manifest_path);
+  for (const FrameRecord& frame : session.manifest_.empty_scene) {
+    const std::string path = session.FramePath(frame);
+    if (!fs::is_regular_file(path, error)) {
+      ThrowInputError(path,
+                      "empty-scene frame file is missing (pattern " + std::to_string(frame.pattern) + " " +
+                          PatternName(session.manifest_.patterns, frame.pattern) + ", listed in " + manifest_path +
+                          ")",
+                      "Restore the file, or remove its entry from 'empty_scene'");
+    }
+  }
   for (const FrameRecord& frame : session.manifest_.frames) {
     const std::string path = session.FramePath(frame);
     if (!fs::is_regular_file(path, error)) {
@@ -654,6 +737,18 @@ std::vector<cv::Mat> Session::ReadView(int view, const std::string& progress) co
   for (const FrameRecord* frame : by_pattern) {
     images.push_back(ReadImage(FramePath(*frame), expected));
     if (bar) bar->Update(static_cast<int64_t>(images.size()));
+  }
+  return images;
+}
+
+std::vector<cv::Mat> Session::ReadEmptyScene() const {
+  std::vector<cv::Mat> images;
+  if (manifest_.empty_scene.empty()) return images;
+  images.resize(static_cast<size_t>(NumPatterns(manifest_.patterns)));
+  const ImageExpectation expected{manifest_.camera.width, manifest_.camera.height, manifest_.camera.bit_depth,
+                                  manifest_.camera.channels};
+  for (const FrameRecord& frame : manifest_.empty_scene) {
+    images[static_cast<size_t>(frame.pattern)] = ReadImage(FramePath(frame), expected);
   }
   return images;
 }

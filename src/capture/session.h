@@ -63,6 +63,9 @@ struct SessionManifest {
   std::string ground_truth;   // folder with simulator ground truth, relative; empty when none
   std::string calibration;    // calibration file recorded with the scan, relative; empty when none
   TurntableInfo turntable;    // the turntable axis of a multi-view session (`known` false when absent)
+  // The empty-scene capture (docs/session-format.md `empty_scene`): frames of the scene without the object (the
+  // plate and the backdrop as they stand in every view), one per pattern captured (any subset; `view` unused).
+  std::vector<FrameRecord> empty_scene;
   std::string created;        // ISO 8601 UTC
   std::string software;       // "stria 0.1.0"
   std::string notes;          // free text (importer provenance, operator remarks)
@@ -101,6 +104,10 @@ class SessionWriter {
   // pattern be in the sequence, the view >= 0 and (view, pattern) new (InternalError otherwise).
   void AddFrame(int pattern, const cv::Mat& image, int view = 0, int64_t timestamp_ns = -1,
                 double turntable_deg = 0);
+  // Writes frames/empty_<pattern, 3 digits>_<PatternName>.png, a frame of the empty-scene capture (the scene
+  // without the object), and rewrites the manifest. Same image checks as AddFrame; a pattern listed twice is an
+  // InternalError. Finish does not require any.
+  void AddEmptySceneFrame(int pattern, const cv::Mat& image);
   // Marks the session complete. Throws InputError when there are no frames or a pattern of some view has no
   // frame (the session stays open: add the missing frames, or Abort).
   void Finish();
@@ -137,6 +144,11 @@ class Session {
   // a file is unreadable, truncated, or of the wrong size, depth or channels (naming the file). `progress`
   // labels a progress line on a terminal when not empty.
   std::vector<cv::Mat> ReadView(int view, const std::string& progress = "") const;
+
+  // The empty-scene capture, indexed by pattern: result[i] shows pattern i without the object, or is empty when
+  // pattern i was not captured; an empty vector when the session has none. Throws InputError naming the file
+  // when one is unreadable or of the wrong size, depth or channels.
+  std::vector<cv::Mat> ReadEmptyScene() const;
 
  private:
   std::string folder_;

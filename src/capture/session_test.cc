@@ -591,6 +591,37 @@ TEST(SessionWriterTest, RecordingSessionIsPartialOnDiskUntilFinished) {
   EXPECT_FALSE(fs::exists(folder + "/session.yaml.tmp"));
 }
 
+// The empty-scene capture: written beside the frames, listed under `empty_scene`, read back by pattern; not
+// required by Finish; a repeated pattern or a missing file is reported by name.
+TEST(SessionWriterTest, EmptySceneFramesRoundTrip) {
+  const std::string folder = MakeTestFolder();
+  SessionWriter writer(folder, TestManifest());
+  for (int pattern = 0; pattern < kNumPatterns; ++pattern) {
+    writer.AddFrame(pattern, RandomImage(writer.manifest().camera, static_cast<uint64_t>(pattern) + 1));
+  }
+  const cv::Mat white = RandomImage(writer.manifest().camera, 101);
+  writer.AddEmptySceneFrame(0, white);
+  writer.Finish();
+  const Session session = Session::Open(folder);
+  ASSERT_EQ(session.manifest().empty_scene.size(), 1u);
+  EXPECT_EQ(session.manifest().empty_scene[0].file, "frames/empty_000_" + PatternName(session.manifest().patterns, 0) +
+                                                        ".png");
+  const std::vector<cv::Mat> empty = session.ReadEmptyScene();
+  ASSERT_EQ(empty.size(), static_cast<size_t>(kNumPatterns));
+  EXPECT_EQ(cv::norm(empty[0], white, cv::NORM_INF), 0);
+  for (int pattern = 1; pattern < kNumPatterns; ++pattern) EXPECT_TRUE(empty[static_cast<size_t>(pattern)].empty());
+  EXPECT_EQ(session.Views(), std::vector<int>{0});  // the empty scene is not a view
+
+  const std::string yaml = ReadFile(folder + "/session.yaml");
+  const std::string twice =
+      Replace(yaml, "  - {file: frames/empty_000", "  - {file: a.png, pattern: 0}\n  - {file: frames/empty_000");
+  EXPECT_THAT(InputErrorText([&] { ParseManifest(twice, "s.yaml"); }),
+              HasSubstr("empty-scene frame 'frames/empty_000"));
+  fs::remove(folder + "/" + session.manifest().empty_scene[0].file);
+  EXPECT_THAT(InputErrorText([&] { Session::Open(folder); }),
+              HasSubstr("empty-scene frame file is missing (pattern 0"));
+}
+
 TEST(SessionWriterTest, UnfinishedSessionOpensPartialAndNamesTheMissingPattern) {
   const std::string folder = MakeTestFolder();
   std::vector<cv::Mat> written;

@@ -136,6 +136,12 @@ StationConfig ParseStationConfig(const std::string& yaml_text, const std::string
   projector.Get("led_red", &led[0], "an integer 0-255");
   projector.Get("led_green", &led[1], "an integer 0-255");
   projector.Get("led_blue", &led[2], "an integer 0-255");
+  projector.Get("device", &config.v4l2_output.device, "a path (v4l2_output: the output node)");
+  projector.Get("width", &config.v4l2_output.width, "an integer (pixels)");
+  projector.Get("height", &config.v4l2_output.height, "an integer (pixels)");
+  projector.Get("pixel_formats", &config.v4l2_output.pixel_formats, "a list of fourcc codes (GREY, YUYV)");
+  projector.Get("buffers", &config.v4l2_output.num_buffers, "an integer");
+  projector.Get("show_timeout_ms", &config.v4l2_output.show_timeout_ms, "an integer (ms)");
   projector.WarnUnknown();
   config.lightcrafter.exposure_us = static_cast<uint32_t>(std::max(exposure_us, 0));
   config.lightcrafter.period_us = static_cast<uint32_t>(std::max(period_us, 0));
@@ -143,9 +149,9 @@ StationConfig ParseStationConfig(const std::string& yaml_text, const std::string
   config.lightcrafter.led_green = static_cast<uint8_t>(std::clamp(led[1], 0, 255));
   config.lightcrafter.led_blue = static_cast<uint8_t>(std::clamp(led[2], 0, 255));
   if (config.projector_kind != "display" && config.projector_kind != "lightcrafter" &&
-      config.projector_kind != "sim") {
-    projector.Fail(projector.Node("kind"),
-                   "projector.kind '" + config.projector_kind + "' is not display, lightcrafter or sim");
+      config.projector_kind != "v4l2_output" && config.projector_kind != "sim") {
+    projector.Fail(projector.Node("kind"), "projector.kind '" + config.projector_kind +
+                                               "' is not display, lightcrafter, v4l2_output or sim");
   }
   if ((config.camera_kind == "sim") != (config.projector_kind == "sim")) {
     ThrowInputError(where, "camera.kind and projector.kind must both be sim or neither",
@@ -186,6 +192,7 @@ StationConfig ParseStationConfig(const std::string& yaml_text, const std::string
   sim.Get("latency_ms", &s.latency_ms, "a number (ms)");
   sim.Get("fps", &s.fps, "an integer");
   sim.Get("timestamp_soe", &s.timestamp_soe, "true or false");
+  sim.Get("replug_after_ms", &s.replug_after_ms, "a number (ms; -1 = never)");
   sim.Get("seed", &s.seed, "an integer");
   sim.Child("faults");
   if (const YAML::Node faults = sim.Node("faults")) {
@@ -223,6 +230,7 @@ StationConfig ParseStationConfig(const std::string& yaml_text, const std::string
   }
   if (config.projector_kind == "display") CheckOptions(config.display, where, "projector");
   if (config.projector_kind == "lightcrafter") CheckOptions(config.lightcrafter, where, "projector");
+  if (config.projector_kind == "v4l2_output") CheckOptions(config.v4l2_output, where, "projector");
   CheckOptions(config.sync, where, "sync");
   return config;
 }

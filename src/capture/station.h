@@ -12,6 +12,7 @@
 #include "capture/fake_v4l2_device.h"
 #include "capture/sync.h"
 #include "capture/v4l2_camera.h"
+#include "capture/v4l2_output_projector.h"
 #include "pattern/pattern_sequence.h"
 
 namespace stria {
@@ -26,6 +27,7 @@ struct SimStationConfig {
   int fps = 30;                 // the simulated camera's frame rate
   bool timestamp_soe = true;    // start-of-exposure (uvcvideo) or end-of-frame (vivid) timestamps
   std::vector<FakeFault> faults;  // fault script of the simulated camera (kind: eintr|eagain|error|eio|enodev|drop)
+  double replug_after_ms = -1;    // after an enodev fault the camera comes back this long after it was closed (-1 = never)
   uint64_t seed = 1;
 };
 
@@ -35,9 +37,10 @@ struct StationConfig {
   std::string camera_kind = "v4l2";  // v4l2 | sim
   V4l2CameraOptions camera;
 
-  std::string projector_kind = "display";  // display | lightcrafter | sim
+  std::string projector_kind = "display";  // display | lightcrafter | v4l2_output | sim
   DisplayProjectorOptions display;
   Dlpc350ProjectorOptions lightcrafter;
+  V4l2OutputProjectorOptions v4l2_output;  // a V4L2 output node (vivid's loop in CI)
 
   std::string sync_policy = "software";  // software | hardware
   SyncOptions sync;

@@ -70,6 +70,22 @@ int BayerToGrey(uint32_t fourcc) {
   }
 }
 
+bool IsColourFormat(uint32_t fourcc) {
+  return fourcc == V4L2_PIX_FMT_YUYV || fourcc == V4L2_PIX_FMT_MJPEG || fourcc == V4L2_PIX_FMT_JPEG ||
+         BayerToGrey(fourcc) >= 0;
+}
+
+// The BGR demosaicing code of a Bayer format (the grey code's pattern), -1 for others.
+int BayerToBgr(uint32_t fourcc) {
+  switch (BayerToGrey(fourcc)) {
+    case cv::COLOR_BayerBG2GRAY: return cv::COLOR_BayerBG2BGR;
+    case cv::COLOR_BayerRG2GRAY: return cv::COLOR_BayerRG2BGR;
+    case cv::COLOR_BayerGB2GRAY: return cv::COLOR_BayerGB2BGR;
+    case cv::COLOR_BayerGR2GRAY: return cv::COLOR_BayerGR2BGR;
+    default: return -1;
+  }
+}
+
 bool IsSupported(uint32_t fourcc) {
   return fourcc == V4L2_PIX_FMT_GREY || fourcc == V4L2_PIX_FMT_YUYV || fourcc == V4L2_PIX_FMT_MJPEG ||
          fourcc == V4L2_PIX_FMT_JPEG || SixteenBitDepth(fourcc) > 0 || BayerToGrey(fourcc) >= 0;
@@ -113,8 +129,11 @@ std::string V4l2CameraOptions::Check() const {
   return {};
 }
 
-cv::Mat ConvertV4l2Buffer(const uint8_t* data, size_t bytesused, const V4l2Format& format) {
+bool IsColourV4l2Format(const std::string& fourcc) { return IsColourFormat(StringToFourcc(fourcc)); }
+
+cv::Mat ConvertV4l2Buffer(const uint8_t* data, size_t bytesused, const V4l2Format& format, bool colour) {
   const uint32_t fourcc = StringToFourcc(format.fourcc);
+  STRIA_CHECK(!colour || IsColourFormat(fourcc)) << "colour conversion of " << format.fourcc;
   const int w = format.width;
   const int h = format.height;
   if (fourcc == V4L2_PIX_FMT_MJPEG || fourcc == V4L2_PIX_FMT_JPEG) {
@@ -122,7 +141,7 @@ cv::Mat ConvertV4l2Buffer(const uint8_t* data, size_t bytesused, const V4l2Forma
     const cv::Mat encoded(1, static_cast<int>(bytesused), CV_8UC1, const_cast<uint8_t*>(data));
     cv::Mat decoded;
     try {
-      decoded = cv::imdecode(encoded, cv::IMREAD_GRAYSCALE);
+      decoded = cv::imdecode(encoded, colour ? cv::IMREAD_COLOR : cv::IMREAD_GRAYSCALE);
     } catch (const cv::Exception&) {
       return {};
     }
@@ -133,6 +152,12 @@ cv::Mat ConvertV4l2Buffer(const uint8_t* data, size_t bytesused, const V4l2Forma
   const int bytes_per_pixel = (depth16 > 0 || fourcc == V4L2_PIX_FMT_YUYV) ? 2 : 1;
   const size_t stride = std::max<size_t>(format.bytesperline, static_cast<size_t>(w) * bytes_per_pixel);
   if (bytesused < stride * (h - 1) + static_cast<size_t>(w) * bytes_per_pixel) return {};
+  if (fourcc == V4L2_PIX_FMT_YUYV && colour) {
+    const cv::Mat packed(h, w, CV_8UC2, const_cast<uint8_t*>(data), stride);
+    cv::Mat bgr;
+    cv::cvtColor(packed, bgr, cv::COLOR_YUV2BGR_YUYV);
+    return bgr;
+  }
   if (fourcc == V4L2_PIX_FMT_YUYV) {
     cv::Mat grey(h, w, CV_8UC1);
     for (int y = 0; y < h; ++y) {
@@ -157,7 +182,7 @@ cv::Mat ConvertV4l2Buffer(const uint8_t* data, size_t bytesused, const V4l2Forma
   } else {
     raw = cv::Mat(h, w, CV_8UC1, const_cast<uint8_t*>(data), stride).clone();
   }
-  const int bayer = BayerToGrey(fourcc);
+  const int bayer = colour ? BayerToBgr(fourcc) : BayerToGrey(fourcc);
   if (bayer < 0) return raw;
   cv::Mat grey;
   cv::cvtColor(raw, grey, bayer);
@@ -259,6 +284,20 @@ std::vector<V4l2DeviceDescription> ListV4l2Devices(V4l2Io& io) {
   return devices;
 }
 
+bool WaitForV4l2Device(V4l2Io& io, Clock& clock, const std::string& path, int timeout_ms, int poll_ms) {
+  STRIA_CHECK(timeout_ms >= 0 && poll_ms > 0) << timeout_ms << " " << poll_ms;
+  const int64_t deadline = clock.NowNs() + int64_t{timeout_ms} * 1'000'000;
+  while (true) {
+    const int fd = io.Open(path, O_RDWR | O_NONBLOCK | O_CLOEXEC);
+    if (fd >= 0) {
+      io.Close(fd);
+      return true;
+    }
+    if (clock.NowNs() >= deadline) return false;
+    clock.SleepNs(std::min<int64_t>(int64_t{poll_ms} * 1'000'000, deadline - clock.NowNs()));
+  }
+}
+
 V4l2Camera::V4l2Camera(V4l2CameraOptions options, V4l2Io* io, Clock* clock) : options_(std::move(options)) {
   ThrowIfInvalid(options_, "V4l2CameraOptions");
   if (io == nullptr) owned_io_ = std::make_unique<SystemV4l2Io>();
@@ -344,6 +383,7 @@ void V4l2Camera::Configure() {
   }
   uint32_t chosen = 0;
   for (const std::string& wanted : options_.pixel_formats) {
+    if (options_.colour && !IsColourFormat(StringToFourcc(wanted))) continue;
     if (std::find(offered.begin(), offered.end(), StringToFourcc(wanted)) != offered.end()) {
       chosen = StringToFourcc(wanted);
       break;
@@ -352,6 +392,17 @@ void V4l2Camera::Configure() {
   if (chosen == 0) {
     std::string list;
     for (uint32_t fourcc : offered) list += (list.empty() ? "" : ", ") + FourccToString(fourcc);
+    if (options_.colour) {
+      const bool mono = std::none_of(offered.begin(), offered.end(), IsColourFormat);
+      ThrowInputError(options_.device,
+                      mono ? "colour frames were asked for (colour-stripe patterns) but it is a mono camera (it "
+                             "offers: " + list + ")"
+                           : "colour frames were asked for (colour-stripe patterns) but camera.pixel_formats "
+                             "names none of its colour formats (it offers: " + list + ")",
+                      mono ? "Record colour stripes with a colour camera (YUYV, Bayer or MJPG), or project Gray "
+                             "code (patterns.family gray) with this one"
+                           : "Add YUYV, a Bayer format or MJPG to camera.pixel_formats in the station file");
+    }
     ThrowInputError(options_.device, "offers none of the requested pixel formats (it offers: " + list + ")",
                     "Add one of those to camera.pixel_formats in the station file");
   }
@@ -568,7 +619,7 @@ bool V4l2Camera::TryDequeue(CapturedFrame* frame, bool convert) {
     if (convert) {
       const MappedBuffer& mapped = buffers_[buf.index];
       frame->image = ConvertV4l2Buffer(static_cast<const uint8_t*>(mapped.address),
-                                       std::min<size_t>(buf.bytesused, mapped.length), format_);
+                                       std::min<size_t>(buf.bytesused, mapped.length), format_, options_.colour);
       if (frame->image.empty()) {
         ++stats_.corrupt_frames;
         Requeue(buf.index);
@@ -649,7 +700,7 @@ CameraInfo V4l2Camera::Info() const {
   info.width = format_.width;
   info.height = format_.height;
   info.bit_depth = SixteenBitDepth(fourcc_) > 0 ? 16 : 8;
-  info.channels = 1;
+  info.channels = options_.colour ? 3 : 1;
   info.exposure_us = exposure_us_;
   info.gain = gain_;
   return info;

@@ -36,6 +36,10 @@ struct V4l2CameraOptions {
   std::vector<std::string> pixel_formats = {"GREY", "Y16", "Y12", "Y10", "YUYV", "RGGB", "BA81", "GRBG",
                                             "GBRG", "MJPG"};
   double fps = 30;            // frames per second requested; the driver's choice is used (format().fps)
+  // Colour frames (BGR: CV_8UC3, CV_16UC3 from 16-bit Bayer) for colour patterns. Only the colour formats of
+  // pixel_formats are then tried (YUYV, Bayer, MJPG); a device or a list with none of them is refused naming the
+  // device. The recorder sets it for colour-stripe sequences.
+  bool colour = false;
   int num_buffers = 4;        // mmap buffers, in [2, 8]; 3-4 keep stale frames few
   double exposure_us = -1;    // manual exposure time in microseconds (V4L2 unit is 100 us); < 0 = leave it
   int gain = -1;              // manual gain in the device's units; < 0 = leave it
@@ -106,10 +110,20 @@ struct V4l2DeviceDescription {
 // opened: its `error` says why.
 std::vector<V4l2DeviceDescription> ListV4l2Devices(V4l2Io& io);
 
+// Waits for a camera that was unplugged to come back: tries to open `path` (use the /dev/v4l/by-id link, which
+// names the same camera after a replug while /dev/videoN may change) every `poll_ms` until it opens, for at most
+// `timeout_ms` on `clock`. True when it opened (it is closed again at once), false when the time ran out. The
+// kernel brings a node back only after every descriptor of the old one is closed: destroy the V4l2Camera first.
+bool WaitForV4l2Device(V4l2Io& io, Clock& clock, const std::string& path, int timeout_ms, int poll_ms = 200);
+
 // Converts one buffer to an image: GREY, YUYV (luma) and 8-bit Bayer (demosaiced to grey) give CV_8UC1; Y10,
 // Y12, Y16 and 16-bit Bayer give CV_16UC1 scaled to the full 16-bit range; MJPG is decoded to grey CV_8UC1.
+// With `colour` (a colour format only, IsColourV4l2Format): YUYV (BT.601, 4:2:2) and 8-bit Bayer (bilinear
+// demosaicing) give BGR CV_8UC3, 16-bit Bayer CV_16UC3, MJPG is decoded to BGR CV_8UC3.
 // Returns an empty Mat when the buffer is too short or does not decode (a corrupt frame).
-cv::Mat ConvertV4l2Buffer(const uint8_t* data, size_t bytesused, const V4l2Format& format);
+cv::Mat ConvertV4l2Buffer(const uint8_t* data, size_t bytesused, const V4l2Format& format, bool colour = false);
+// True for the formats that carry colour (YUYV, MJPG, JPEG, Bayer), by fourcc ("YUYV").
+bool IsColourV4l2Format(const std::string& fourcc);
 
 class V4l2Camera final : public Camera {
  public:

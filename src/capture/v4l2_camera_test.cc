@@ -113,6 +113,64 @@ TEST(V4l2CameraTest, ConvertsEveryPixelFormatToGrey) {
   }
 }
 
+// A smooth colour scene: three ramps in different directions, so each channel differs from the others.
+cv::Mat ColourRamp(cv::Size size) {
+  cv::Mat image(size, CV_8UC3);
+  for (int y = 0; y < size.height; ++y) {
+    for (int x = 0; x < size.width; ++x) {
+      image.at<cv::Vec3b>(y, x) = cv::Vec3b(static_cast<uint8_t>(40 + 3 * x), static_cast<uint8_t>(200 - 2 * y),
+                                            static_cast<uint8_t>(60 + x + y));
+    }
+  }
+  return image;
+}
+
+// With `colour`, YUYV, Bayer and MJPG give the scene's BGR colours; grey formats are skipped, and a mono camera
+// is refused naming the device and what to do.
+TEST(V4l2CameraTest, ColourFramesFromYuyvBayerAndMjpg) {
+  struct Case {
+    std::string fourcc;
+    int padding;
+    double tolerance;  // max |difference| in 8-bit levels in the interior
+  };
+  for (const Case& c : {Case{"YUYV", 0, 3}, Case{"YUYV", 16, 3}, Case{"RGGB", 0, 4}, Case{"BA81", 8, 4},
+                        Case{"GRBG", 0, 4}, Case{"GBRG", 0, 4}, Case{"MJPG", 0, 6}}) {
+    SCOPED_TRACE(c.fourcc + " padding " + std::to_string(c.padding));
+    FakeV4l2DeviceOptions device_options = OneFormat(c.fourcc, c.padding);
+    // A grey format first: the colour camera must skip it.
+    device_options.formats.insert(device_options.formats.begin(), {StringToFourcc("GREY"), {{64, 48}}, {30}});
+    Rig rig(device_options);
+    rig.device.SetFrameSource([](int64_t, int64_t, cv::Size size) { return ColourRamp(size); });
+    V4l2CameraOptions options = rig.Options();
+    options.width = 64;
+    options.height = 48;
+    options.colour = true;
+    V4l2Camera camera(options, &rig.device, &rig.clock);
+    ASSERT_EQ(camera.format().fourcc, c.fourcc);
+    EXPECT_EQ(camera.Info().channels, 3);
+    const CapturedFrame frame = camera.Next();
+    ASSERT_EQ(frame.image.type(), CV_8UC3);
+    const cv::Rect interior(2, 2, 60, 44);
+    const cv::Mat expected = ColourRamp({64, 48});
+    EXPECT_LE(cv::norm(frame.image(interior), expected(interior), cv::NORM_INF), c.tolerance);
+  }
+  // A mono camera (grey formats only) asked for colour.
+  Rig mono(OneFormat("GREY"));
+  V4l2CameraOptions options = mono.Options();
+  options.colour = true;
+  EXPECT_THAT(InputErrorText([&] { V4l2Camera camera(options, &mono.device, &mono.clock); }),
+              HasSubstr("/dev/v4l/by-id/usb-Fake_Camera_0001-video-index0: colour frames were asked for "
+                        "(colour-stripe patterns) but it is a mono camera (it offers: GREY). Record colour stripes "
+                        "with a colour camera"));
+  // A colour camera whose station file lists only grey formats.
+  Rig colour_device(OneFormat("YUYV"));
+  options.pixel_formats = {"GREY", "Y16"};
+  EXPECT_THAT(InputErrorText([&] { V4l2Camera camera(options, &colour_device.device, &colour_device.clock); }),
+              HasSubstr("camera.pixel_formats names none of its colour formats (it offers: YUYV). Add YUYV"));
+  EXPECT_TRUE(IsColourV4l2Format("YUYV"));
+  EXPECT_FALSE(IsColourV4l2Format("Y16"));
+}
+
 TEST(V4l2CameraTest, CorruptMjpegIsRejectedByTheConverter) {
   const std::vector<uint8_t> garbage(500, 0x5a);
   const V4l2Format format{"MJPG", 64, 48, 0, 6144, 30};
@@ -326,6 +384,34 @@ TEST(V4l2CameraTest, UnplugEndsWithDeviceGoneAndReleasesEverything) {
   rig.device.Replug();
   V4l2Camera again(rig.Options(), &rig.device, &rig.clock);
   EXPECT_FALSE(again.Next().image.empty());
+}
+
+// A replugged camera: its by-id path is gone while the old descriptors are open and for the replug time after
+// they close, then it opens again and streams; WaitForV4l2Device sees exactly that, on the virtual clock.
+TEST(V4l2CameraTest, WaitsForAnUnpluggedCameraToComeBackByItsPath) {
+  FakeV4l2DeviceOptions device_options;
+  device_options.replug_after_ms = 1500;
+  Rig rig(device_options);
+  rig.device.AddFault({FakeFaultKind::kEnodev, 2, 1});
+  const std::string path = rig.Options().device;
+  {
+    V4l2Camera camera(rig.Options(), &rig.device, &rig.clock);
+    camera.Next();
+    camera.Next();
+    EXPECT_THROW(camera.Next(), DeviceGoneError);
+    // Still open: the kernel keeps the node away until every descriptor is closed.
+    EXPECT_FALSE(WaitForV4l2Device(rig.device, rig.clock, path, 3000));
+  }
+  EXPECT_TRUE(rig.device.ListFolder("/dev/v4l/by-id").empty());
+  const int64_t closed = rig.clock.NowNs();
+  EXPECT_FALSE(WaitForV4l2Device(rig.device, rig.clock, path, 1000));  // not back yet
+  EXPECT_TRUE(WaitForV4l2Device(rig.device, rig.clock, path, 2000, 100));
+  EXPECT_GE(rig.clock.NowNs() - closed, 1500'000'000);
+  EXPECT_LE(rig.clock.NowNs() - closed, 1600'000'000);  // found within one poll of its return
+  EXPECT_EQ(rig.device.ListFolder("/dev/v4l/by-id"), std::vector<std::string>{"usb-Fake_Camera_0001-video-index0"});
+  V4l2Camera again(rig.Options(), &rig.device, &rig.clock);
+  for (int i = 0; i < 4; ++i) EXPECT_FALSE(again.Next().image.empty());  // the unplug fault fired once
+  EXPECT_EQ(rig.device.num_open_fds(), 2);  // the camera and its cancel eventfd; the waits closed theirs
 }
 
 TEST(V4l2CameraTest, TimesOutAndCancels) {

@@ -3,16 +3,19 @@
 #include <linux/videodev2.h>
 
 #include <chrono>
+#include <cmath>
 #include <map>
 #include <memory>
 #include <set>
 #include <sstream>
 
 #include <opencv2/core.hpp>
+#include <opencv2/imgproc.hpp>
 
 #include "capture/libusb_hid_transport.h"
 #include "capture/session.h"
 #include "geometry/mesh.h"
+#include "pattern/colour_stripes.h"
 #include "pattern/gray_code.h"
 #include "sim/ground_truth.h"
 #include "sim/sim_rig.h"
@@ -34,7 +37,8 @@ class SimProjector final : public Projector {
   ProjectorInfo Info() const override { return {"sim", width_, height_}; }
   void Load(const std::vector<cv::Mat>& patterns) override {
     for (const cv::Mat& image : patterns) {
-      STRIA_CHECK(image.cols == width_ && image.rows == height_ && image.type() == CV_8UC1);
+      STRIA_CHECK(image.cols == width_ && image.rows == height_ &&
+                  (image.type() == CV_8UC1 || image.type() == CV_8UC3));
     }
     patterns_ = patterns;
     changes_.clear();
@@ -72,6 +76,9 @@ struct StationDevices {
   std::unique_ptr<LibusbHidTransport> usb;
   std::unique_ptr<Projector> projector;
   SimProjector* sim_projector = nullptr;
+  std::unique_ptr<SystemV4l2Io> system_io;  // real stations: the camera's system calls
+  V4l2Io* camera_io = nullptr;              // what the camera runs on (the fake device or system_io)
+  V4l2CameraOptions camera_options;         // to open the camera again after an unplug
   std::unique_ptr<V4l2Camera> camera;
 };
 
@@ -85,8 +92,18 @@ SimRigOptions SimOptions(const SimStationConfig& sim) {
   return options;
 }
 
+// True when the station projects colour patterns (the camera must then deliver BGR frames).
+bool ColourPatterns(const StationConfig& station) { return station.patterns.family == kColourStripesFamily; }
+
 std::unique_ptr<StationDevices> OpenStation(const StationConfig& station) {
   auto devices = std::make_unique<StationDevices>();
+  const bool colour = ColourPatterns(station);
+  if (colour && station.projector_kind == "lightcrafter") {
+    ThrowInputError(station.path, "patterns.family colour-stripes needs a colour projector image, but the "
+                                  "LightCrafter backend projects 8-bit grey patterns",
+                    "Use projector.kind display (the LightCrafter as an HDMI display shows colour) for colour "
+                    "stripes, or project Gray code");
+  }
   if (station.camera_kind == "sim") {
     if (station.sync_policy != "software") {
       ThrowInputError(station.path, "sim stations use sync.policy software",
@@ -103,8 +120,12 @@ std::unique_ptr<StationDevices> OpenStation(const StationConfig& station) {
     fake.by_id.clear();
     fake.card = "Stria simulated camera";
     fake.driver = "stria-sim";
-    fake.formats = {{V4L2_PIX_FMT_GREY, {{camera.width, camera.height}}, {station.sim.fps}}};
+    // A colour camera: grey frames (luma) for grey patterns, and YUYV (the usual UVC colour format) or Bayer.
+    fake.formats = {{V4L2_PIX_FMT_GREY, {{camera.width, camera.height}}, {station.sim.fps}},
+                    {V4L2_PIX_FMT_YUYV, {{camera.width, camera.height}}, {station.sim.fps}},
+                    {V4L2_PIX_FMT_SRGGB8, {{camera.width, camera.height}}, {station.sim.fps}}};
     fake.timestamp_soe = station.sim.timestamp_soe;
+    fake.replug_after_ms = station.sim.replug_after_ms;
     devices->fake_device = std::make_unique<FakeV4l2Device>(fake, devices->virtual_clock);
     for (const FakeFault& fault : station.sim.faults) devices->fake_device->AddFault(fault);
     auto sim_projector = std::make_unique<SimProjector>(
@@ -121,28 +142,42 @@ std::unique_ptr<StationDevices> OpenStation(const StationConfig& station) {
       const int64_t exposure = int64_t{device->ControlValue(V4L2_CID_EXPOSURE_ABSOLUTE)} * 100'000;
       const int first = lit->LitAt(start);
       const int last = lit->LitAt(start + exposure - 1);
-      const cv::Mat a = rig->Render(lit->Image(first), static_cast<int>(sequence));
+      cv::Mat a = rig->Render(lit->Image(first), static_cast<int>(sequence));
       if (first == last) return a;
+      cv::Mat b = rig->Render(lit->Image(last), static_cast<int>(sequence));
+      // Dark (no pattern yet) renders grey; a colour pattern after it, colour.
+      if (a.channels() == 1 && b.channels() == 3) cv::cvtColor(a, a, cv::COLOR_GRAY2BGR);
+      if (a.channels() == 3 && b.channels() == 1) cv::cvtColor(b, b, cv::COLOR_GRAY2BGR);
       cv::Mat mixed;
-      cv::addWeighted(a, 0.5, rig->Render(lit->Image(last), static_cast<int>(sequence)), 0.5, 0, mixed);
+      cv::addWeighted(a, 0.5, b, 0.5, 0, mixed);
       return mixed;
     });
     V4l2CameraOptions options = station.camera;
     options.width = camera.width;
     options.height = camera.height;
     options.fps = station.sim.fps;
-    devices->camera = std::make_unique<V4l2Camera>(options, devices->fake_device.get(), devices->virtual_clock);
+    options.colour = colour;
+    devices->camera_options = options;
+    devices->camera_io = devices->fake_device.get();
+    devices->camera = std::make_unique<V4l2Camera>(options, devices->camera_io, devices->virtual_clock);
     return devices;
   }
   devices->clock = std::make_unique<MonotonicClock>();
   if (station.projector_kind == "display") {
     devices->projector = std::make_unique<DisplayProjector>(station.display, devices->clock.get());
+  } else if (station.projector_kind == "v4l2_output") {
+    devices->projector = std::make_unique<V4l2OutputProjector>(station.v4l2_output, nullptr, devices->clock.get());
   } else {
     devices->usb = std::make_unique<LibusbHidTransport>();
     devices->projector =
         std::make_unique<Dlpc350Projector>(devices->usb.get(), devices->clock.get(), station.lightcrafter);
   }
-  devices->camera = std::make_unique<V4l2Camera>(station.camera, nullptr, devices->clock.get());
+  V4l2CameraOptions camera = station.camera;
+  camera.colour = colour;
+  devices->system_io = std::make_unique<SystemV4l2Io>();
+  devices->camera_io = devices->system_io.get();
+  devices->camera_options = camera;
+  devices->camera = std::make_unique<V4l2Camera>(camera, devices->camera_io, devices->clock.get());
   return devices;
 }
 
@@ -153,6 +188,13 @@ PatternSequenceSpec StationPatterns(const StationConfig& station, const Projecto
     gray.projector_width = projector.width;
     gray.projector_height = projector.height;
     PatternSequenceSpec defaults = ToSpec(gray);
+    for (const auto& [key, value] : station.patterns.params) defaults.params[key] = value;
+    spec = defaults;
+  } else if (spec.family == kColourStripesFamily) {
+    ColourStripeOptions stripes;
+    stripes.projector_width = projector.width;
+    stripes.projector_height = projector.height;
+    PatternSequenceSpec defaults = ToSpec(stripes);
     for (const auto& [key, value] : station.patterns.params) defaults.params[key] = value;
     spec = defaults;
   }
@@ -166,6 +208,8 @@ std::string RecordOptions::Check() const {
   STRIA_CHECK_OPTION(!out.empty(), "out is empty; give the session folder");
   STRIA_CHECK_OPTION_GE(view, 0);
   STRIA_CHECK_OPTION(!(resume && overwrite), "resume and overwrite exclude each other");
+  STRIA_CHECK_OPTION_GE(reconnect_timeout_s, 0.0);
+  STRIA_CHECK_OPTION_GE(max_reconnects, 0);
   return {};
 }
 
@@ -176,6 +220,7 @@ std::string RecordSummary::BriefReport() const {
   text << " in " << seconds << " s into " << out << "\n";
   text << "sync: latency " << latency_ms << " ms, " << rejected_frames << " frames rejected, " << reshows
        << " re-shows";
+  if (reconnects > 0) text << ", " << reconnects << " camera reconnect" << (reconnects > 1 ? "s" : "");
   return text.str();
 }
 
@@ -242,22 +287,64 @@ RecordSummary RecordScan(const StationConfig& station, const RecordOptions& opti
   LogHeading("record " + std::to_string(missing.size()) + " patterns (" + policy->Name() + " sync, latency " +
              std::to_string(static_cast<int>(station.sync.latency_ms)) + " ms) into " + options.out);
   Progress progress("Recording", static_cast<int64_t>(missing.size()));
-  try {
-    policy->Acquire(projector, camera, missing, [&](const SyncedFrame& synced) {
-      writer->AddFrame(synced.pattern, synced.frame.image, options.view, synced.frame.timestamp_ns);
-      ++summary.captured;
-      summary.rejected_frames += synced.rejected_frames;
-      summary.reshows += synced.shows - 1;
-      progress.Update(summary.captured);
-    });
-  } catch (const DeviceGoneError&) {
-    progress.Finish();
-    writer->Abort("camera unplugged: " + camera.device());
-    throw;
-  } catch (const InputError& e) {
-    progress.Finish();
-    writer->Abort(e.what());
-    throw;
+  const std::string camera_device = camera.device();
+  const auto on_frame = [&](const SyncedFrame& synced) {
+    writer->AddFrame(synced.pattern, synced.frame.image, options.view, synced.frame.timestamp_ns);
+    ++summary.captured;
+    summary.rejected_frames += synced.rejected_frames;
+    summary.reshows += synced.shows - 1;
+    progress.Update(summary.captured);
+  };
+  // After an unplug (with reconnect_timeout_s): close the camera, wait for its path to come back, open it again
+  // and capture the patterns still missing; every frame written so far stays in the session.
+  while (true) {
+    std::string gone;
+    try {
+      policy->Acquire(projector, *devices->camera, missing, on_frame);
+      break;
+    } catch (const DeviceGoneError& e) {
+      gone = e.what();
+    } catch (const InputError& e) {
+      progress.Finish();
+      writer->Abort(e.what());
+      throw;
+    }
+    const int timeout_ms = static_cast<int>(std::lround(options.reconnect_timeout_s * 1000));
+    if (timeout_ms <= 0 || summary.reconnects >= options.max_reconnects) {
+      progress.Finish();
+      writer->Abort("camera unplugged: " + camera_device);
+      throw DeviceGoneError(gone);
+    }
+    devices->camera.reset();  // the kernel brings the node back only once every descriptor is closed
+    STRIA_LOG(Warning) << gone << "; waiting up to " << options.reconnect_timeout_s << " s for it to come back";
+    if (!WaitForV4l2Device(*devices->camera_io, *devices->clock, camera_device, timeout_ms)) {
+      progress.Finish();
+      writer->Abort("camera unplugged: " + camera_device);
+      std::ostringstream waited;
+      waited << options.reconnect_timeout_s << " s";
+      throw DeviceGoneError(InputMessage(camera_device, "camera unplugged and not back within " + waited.str(),
+                                         "Reconnect it and run again with --resume; frames already captured are "
+                                         "kept"));
+    }
+    try {
+      devices->camera = std::make_unique<V4l2Camera>(devices->camera_options, devices->camera_io,
+                                                     devices->clock.get());
+    } catch (const InputError& e) {
+      progress.Finish();
+      writer->Abort(std::string("camera back but not usable: ") + e.what());
+      throw;
+    }
+    ++summary.reconnects;
+    STRIA_LOG(Info) << camera_device << ": camera back; capturing the patterns still missing";
+    std::set<int> have;
+    for (const FrameRecord& frame : writer->manifest().frames) {
+      if (frame.view == options.view) have.insert(frame.pattern);
+    }
+    std::vector<int> still_missing;
+    for (int i : missing) {
+      if (have.count(i) == 0) still_missing.push_back(i);
+    }
+    missing = still_missing;
   }
   progress.Finish();
   writer->Finish();

@@ -8,6 +8,10 @@
 // projector shows at each frame's exposure, through FakeV4l2Device and the real V4l2Camera and sync policy, on a
 // virtual clock; the session then also gets the rig's ground truth and calibration, so it can be reconstructed
 // and measured.
+//
+// Colour-stripe sequences (patterns.family colour-stripes; the projector's size filled in as for Gray code) open
+// the camera for BGR frames (V4l2CameraOptions::colour: InputError naming the device for a mono camera or a
+// pixel_formats list without a colour format) and are refused for the LightCrafter backend (grey patterns only).
 #pragma once
 
 #include <string>
@@ -21,6 +25,11 @@ struct RecordOptions {
   int view = 0;            // the view (turntable position) to record
   bool resume = false;     // add the missing frames of `view` to the partial session in `out`
   bool overwrite = false;  // replace a session already in `out`
+  // After the camera is unplugged (ENODEV): wait up to this many seconds for it to come back by its path (the
+  // /dev/v4l/by-id link of the station file), open it again and go on with the missing patterns; 0 = end the scan
+  // (the session stays partial; --resume later).
+  double reconnect_timeout_s = 0;
+  int max_reconnects = 3;  // unplugs survived per run
 
   std::string Check() const;
 };
@@ -32,6 +41,7 @@ struct RecordSummary {
   int already_present = 0;  // frames kept from an earlier run (resume)
   int rejected_frames = 0;  // frames the sync policy discarded
   int reshows = 0;          // extra shows (software) or sequence restarts (hardware)
+  int reconnects = 0;       // camera unplugs survived (RecordOptions::reconnect_timeout_s)
   double seconds = 0;       // wall time
   double latency_ms = 0;    // the latency the policy used
   std::string BriefReport() const;
@@ -39,7 +49,8 @@ struct RecordSummary {
 
 // Records one view with the station's devices. Throws InputError for a bad station, an output folder that holds a
 // session (without overwrite or resume), a device that cannot be opened, or a sync failure; DeviceGoneError when
-// the camera disappears mid-scan. In every case the frames written stay and the session is marked partial.
+// the camera disappears mid-scan (and, with reconnect_timeout_s, does not come back in time). In every case the
+// frames written stay and the session is marked partial.
 RecordSummary RecordScan(const StationConfig& station, const RecordOptions& options);
 
 struct MeasureLatencySummary {

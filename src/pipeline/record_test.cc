@@ -1,5 +1,6 @@
 #include "pipeline/record.h"
 
+#include <algorithm>
 #include <cstdio>
 #include <string>
 
@@ -113,7 +114,132 @@ TEST(RecordTest, UnplugMidScanKeepsAValidPartialSessionThatResumes) {
               HasSubstr("the session is complete; there is nothing to resume"));
 }
 
+// With reconnect_timeout_s the recorder survives an unplug: it closes the camera, waits for its path to return
+// (the simulated camera comes back 1.5 s after it was closed), opens it again and captures what is missing; the
+// session completes in one run and every frame is still exactly the rig's image of its pattern (noise 0).
+TEST(RecordTest, UnplugWithReconnectCompletesTheScanInOneRun) {
+  const std::string folder = MakeTestFolder();
+  RecordOptions options;
+  options.out = folder + "/session";
+  options.reconnect_timeout_s = 5;
+  const RecordSummary summary = RecordScan(
+      // Column codes only (18 patterns) keep the test short; the unplug comes at pattern 7 or so.
+      ParseStationConfig(SimStation(0, "  replug_after_ms: 1500\n  faults:\n    - {kind: enodev, sequence: 30}\n"
+                                       "patterns:\n  family: gray\n  params: {rows: \"false\"}\n"),
+                         "station.yaml"),
+      options);
+  std::printf("%s\n", summary.BriefReport().c_str());
+  EXPECT_EQ(summary.reconnects, 1);
+  const Session session = Session::Open(options.out);
+  ASSERT_EQ(session.manifest().status, SessionStatus::kComplete);
+  const int n = NumPatterns(session.manifest().patterns);
+  EXPECT_EQ(summary.captured, n);
+  SimRigOptions rig_options;
+  rig_options.rig = ScaledSimCalibration(0.25);
+  rig_options.photometry.noise_sigma = 0;
+  const SimRig rig(rig_options);
+  const std::vector<cv::Mat> frames = session.ReadView(0);
+  ASSERT_EQ(static_cast<int>(frames.size()), n);
+  for (int k = 0; k < n; ++k) {
+    const cv::Mat expected = rig.Render(RenderPattern(session.manifest().patterns, k), 0);
+    EXPECT_EQ(cv::norm(frames[k], expected, cv::NORM_INF), 0) << "pattern " << k;
+  }
+  // Recorded in order, with the 1.5 s gap of the unplug between two consecutive frames.
+  int64_t largest_gap = 0;
+  for (size_t i = 1; i < session.manifest().frames.size(); ++i) {
+    largest_gap = std::max(largest_gap,
+                           session.manifest().frames[i].timestamp_ns - session.manifest().frames[i - 1].timestamp_ns);
+  }
+  EXPECT_GE(largest_gap, 1'500'000'000);
+}
+
+// A camera that does not come back within the timeout ends the scan like an unplug without reconnect, saying how
+// long it waited; the frames stay in a partial session.
+TEST(RecordTest, UnplugWithoutReturnEndsAfterTheReconnectTimeout) {
+  const std::string folder = MakeTestFolder();
+  RecordOptions options;
+  options.out = folder + "/session";
+  options.reconnect_timeout_s = 2;
+  try {
+    RecordScan(ParseStationConfig(SimStation(0.01, "  faults:\n    - {kind: enodev, sequence: 30}\n"), "station.yaml"),
+               options);
+    ADD_FAILURE() << "no DeviceGoneError";
+  } catch (const DeviceGoneError& e) {
+    EXPECT_THAT(e.what(), HasSubstr("/dev/video0: camera unplugged and not back within 2 s"));
+    EXPECT_THAT(e.what(), HasSubstr("--resume"));
+  }
+  const Session partial = Session::Open(options.out);
+  EXPECT_EQ(partial.manifest().status, SessionStatus::kPartial);
+  EXPECT_EQ(partial.manifest().status_reason, "camera unplugged: /dev/video0");
+  EXPECT_GT(NumFrames(options.out), 0);
+  RecordOptions bad = options;
+  bad.reconnect_timeout_s = -1;
+  EXPECT_THAT(bad.Check(), HasSubstr("reconnect_timeout_s"));
+}
+
 // A sync that cannot be satisfied ends with the policy's message and a partial session.
+// A colour-stripe sequence at the station: the colour camera delivers BGR frames (the sim camera through YUYV, as
+// a UVC camera), the session holds them, and it reconstructs against the truth like a simulated one.
+TEST(RecordTest, ColourStripeSessionIsRecordedInColourAndDecodes) {
+  const std::string folder = MakeTestFolder();
+  const std::string text =
+      SimStation(0.01) + "patterns:\n  family: colour-stripes\n  params:\n    stripe_width_px: 4\n";
+  RecordOptions options;
+  options.out = folder + "/session";
+  const RecordSummary summary = RecordScan(ParseStationConfig(text, "station.yaml"), options);
+  std::printf("%s\n", summary.BriefReport().c_str());
+  const Session session = Session::Open(options.out);
+  ASSERT_EQ(session.manifest().status, SessionStatus::kComplete);
+  EXPECT_EQ(session.manifest().camera.channels, 3);
+  EXPECT_EQ(session.manifest().patterns.family, "colour-stripes");
+  EXPECT_EQ(session.manifest().patterns.params.at("projector_width"), "256");  // the projector's size
+  EXPECT_EQ(session.manifest().patterns.params.at("stripe_width_px"), "4");
+  const std::vector<cv::Mat> frames = session.ReadView(0);
+  ASSERT_EQ(frames.size(), 1u);
+  ASSERT_EQ(frames[0].type(), CV_8UC3);
+  // The frame is the rig's render of the stripes, up to noise and YUYV's chroma at the stripe edges.
+  SimRigOptions rig_options;
+  rig_options.rig = ScaledSimCalibration(0.25);
+  rig_options.photometry.noise_sigma = 0;
+  const SimRig rig(rig_options);
+  const cv::Mat expected = rig.Render(RenderPattern(session.manifest().patterns, 0), 0);
+  cv::Mat difference;
+  cv::absdiff(frames[0], expected, difference);
+  const cv::Scalar mean_difference = cv::mean(difference);
+  std::printf("recorded vs rendered: mean |difference| B %.2f G %.2f R %.2f DN\n", mean_difference[0],
+              mean_difference[1], mean_difference[2]);
+  for (int c = 0; c < 3; ++c) EXPECT_LT(mean_difference[c], 8.0) << "channel " << c;
+
+  const ReconstructSummary reconstructed = Reconstruct(options.out, folder + "/out");
+  std::printf("%s\n", reconstructed.BriefReport().c_str());
+  ASSERT_TRUE(reconstructed.has_colour_labels);
+  EXPECT_GT(reconstructed.colour_labels.evaluated, 5000);
+  EXPECT_GE(reconstructed.colour_labels.label_accuracy, 0.99);
+  EXPECT_LE(reconstructed.colour_labels.wrong_label_rate, 0.005);
+  // The quarter-size rig through YUYV (chroma of pixel pairs blurs the stripe edges): measured 1.06 mm.
+  ASSERT_FALSE(reconstructed.evaluation.surfaces.empty());
+  EXPECT_LT(reconstructed.evaluation.surfaces[0].fit_rms_mm, 1.5);
+}
+
+// Colour stripes need a colour camera format and a projector that shows colour: clear errors naming the device
+// or the station file and what to do.
+TEST(RecordTest, ColourStripesOnAMonoSetupGiveClearErrors) {
+  const std::string folder = MakeTestFolder();
+  std::string text = SimStation(0.01) + "patterns:\n  family: colour-stripes\n";
+  text.replace(text.find("  exposure_us"), 0, "  pixel_formats: [GREY, Y16]\n");
+  RecordOptions options;
+  options.out = folder + "/session";
+  EXPECT_THAT(InputErrorText([&] { RecordScan(ParseStationConfig(text, "station.yaml"), options); }),
+              HasSubstr("/dev/video0: colour frames were asked for (colour-stripe patterns) but camera.pixel_formats "
+                        "names none of its colour formats"));
+  const std::string lightcrafter =
+      "camera:\n  kind: v4l2\n  device: /dev/video0\nprojector:\n  kind: lightcrafter\n"
+      "patterns:\n  family: colour-stripes\n";
+  EXPECT_THAT(InputErrorText([&] { RecordScan(ParseStationConfig(lightcrafter, "s.yaml"), options); }),
+              HasSubstr("s.yaml: patterns.family colour-stripes needs a colour projector image, but the LightCrafter "
+                        "backend projects 8-bit grey patterns. Use projector.kind display"));
+}
+
 TEST(RecordTest, SyncFailureLeavesAPartialSession) {
   const std::string folder = MakeTestFolder();
   std::string text = SimStation(0, "", 5000);
@@ -146,6 +272,29 @@ TEST(RecordTest, StationFileErrorsNameTheFileAndLine) {
                                    "s.yaml");
               }),
               HasSubstr("s.yaml: camera: num_buffers = 1; must be >= 2"));
+}
+
+TEST(RecordTest, V4l2OutputStationsParseAndOpenTheOutput) {
+  const std::string text =
+      "camera:\n  kind: v4l2\n  device: /dev/video0\nprojector:\n  kind: v4l2_output\n"
+      "  device: /dev/stria-no-such-output\n  width: 640\n  height: 480\n  pixel_formats: [YUYV]\n  buffers: 2\n";
+  const StationConfig station = ParseStationConfig(text, "s.yaml");
+  EXPECT_EQ(station.projector_kind, "v4l2_output");
+  EXPECT_EQ(station.v4l2_output.device, "/dev/stria-no-such-output");
+  EXPECT_EQ(station.v4l2_output.width, 640);
+  EXPECT_EQ(station.v4l2_output.height, 480);
+  EXPECT_EQ(station.v4l2_output.pixel_formats, std::vector<std::string>{"YUYV"});
+  EXPECT_EQ(station.v4l2_output.num_buffers, 2);
+  RecordOptions options;
+  options.out = MakeTestFolder() + "/session";
+  EXPECT_THAT(InputErrorText([&] { RecordScan(station, options); }),
+              HasSubstr("/dev/stria-no-such-output: cannot open the video output: ENOENT"));
+  EXPECT_THAT(InputErrorText([&] {
+                std::string bad = text;
+                bad.replace(bad.find("[YUYV]"), 6, "[MJPG]");
+                ParseStationConfig(bad, "s.yaml");
+              }),
+              HasSubstr("s.yaml: projector: pixel format 'MJPG' cannot be written; use GREY or YUYV"));
 }
 
 TEST(RecordTest, TheExampleStationFileParses) {

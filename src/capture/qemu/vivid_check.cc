@@ -1,20 +1,37 @@
 // capture/vivid_qemu, the guest side: the real V4l2Camera (SystemV4l2Io, real ioctls) against the kernel's vivid
 // driver in a QEMU guest (run-vivid-test boots it). Prints "PASS <name>" / "FAIL <name>: <why>" and finally
 // "RESULT: N passed, M failed", which the host checks. Asserts no timing (emulation is slow and uneven).
+//
+// The loop check runs Stria's record path on vivid's output-to-capture loop: the output node is the projector
+// (V4l2OutputProjector), the capture node the camera, both on vivid's HDMI connectors at the same DV timings, so
+// each captured frame is a copy of the output buffer vivid shows at that moment. The latency is measured
+// (MeasureStationLatency), the Gray-code sequence recorded through the software sync (RecordScan), the session
+// decoded, and every decoded pixel compared with its own position (the loop maps camera pixel (x, y) to projector
+// pixel (x, y)): a frame accepted too early would show the previous pattern and break the codes of whole stripes.
 #include <fcntl.h>
+#include <linux/v4l2-dv-timings.h>
 #include <linux/videodev2.h>
 #include <sys/ioctl.h>
 #include <unistd.h>
 
+#include <chrono>
+#include <cmath>
 #include <cstdio>
+#include <fstream>
 #include <functional>
+#include <memory>
 #include <string>
+#include <vector>
 
 #include <opencv2/core.hpp>
 
 #include "capture/session.h"
+#include "capture/station.h"
 #include "capture/v4l2_camera.h"
+#include "decode/gray_decode.h"
 #include "pattern/gray_code.h"
+#include "pattern/pattern_sequence.h"
+#include "pipeline/record.h"
 #include "util/error.h"
 
 namespace stria {
@@ -29,6 +46,7 @@ int passed = 0;
 int failed = 0;
 
 void Check(const std::string& name, const std::function<std::string()>& body) {
+  const auto start = std::chrono::steady_clock::now();
   std::string why;
   try {
     why = body();
@@ -37,11 +55,13 @@ void Check(const std::string& name, const std::function<std::string()>& body) {
   }
   if (why.empty()) {
     ++passed;
-    std::printf("PASS %s\n", name.c_str());
+    std::printf("PASS %s", name.c_str());
   } else {
     ++failed;
-    std::printf("FAIL %s: %s\n", name.c_str(), why.c_str());
+    std::printf("FAIL %s: %s", name.c_str(), why.c_str());
   }
+  // Wall time under emulation, for the log only (never checked).
+  std::printf(" (%.1f s)\n", std::chrono::duration<double>(std::chrono::steady_clock::now() - start).count());
   std::fflush(stdout);
 }
 
@@ -53,6 +73,61 @@ std::string Press(const std::string& path, uint32_t id) {
   const int r = ::ioctl(fd, VIDIOC_S_CTRL, &control);
   ::close(fd);
   return r == 0 ? "" : "VIDIOC_S_CTRL " + std::to_string(id) + " failed";
+}
+
+// The first /dev/video* node whose device caps include `cap`, "" when none.
+std::string FindNode(uint32_t cap) {
+  for (int i = 0; i < 16; ++i) {
+    const std::string path = "/dev/video" + std::to_string(i);
+    const int fd = ::open(path.c_str(), O_RDWR | O_NONBLOCK);
+    if (fd < 0) continue;
+    v4l2_capability c{};
+    const bool match = ::ioctl(fd, VIDIOC_QUERYCAP, &c) == 0 &&
+                       (((c.capabilities & V4L2_CAP_DEVICE_CAPS) ? c.device_caps : c.capabilities) & cap) != 0;
+    ::close(fd);
+    if (match) return path;
+  }
+  return "";
+}
+
+// Sets the control named `name` (as VIDIOC_QUERYCTRL lists it) to `value`: "" or why not.
+std::string SetNamedControl(int fd, const std::string& name, int32_t value) {
+  v4l2_queryctrl q{};
+  q.id = V4L2_CTRL_FLAG_NEXT_CTRL;
+  while (::ioctl(fd, VIDIOC_QUERYCTRL, &q) == 0) {
+    if (name == reinterpret_cast<const char*>(q.name)) {
+      v4l2_control control{q.id, value};
+      return ::ioctl(fd, VIDIOC_S_CTRL, &control) == 0 ? "" : "VIDIOC_S_CTRL '" + name + "' failed";
+    }
+    q.id |= V4L2_CTRL_FLAG_NEXT_CTRL;
+  }
+  return "no control '" + name + "'";
+}
+
+// Selects the input (capture) or output whose name starts with "HDMI" and sets 640x480p60 on it: "" or why not.
+std::string SelectHdmi(int fd, bool output) {
+  for (uint32_t i = 0; i < 16; ++i) {
+    std::string name;
+    if (output) {
+      v4l2_output o{};
+      o.index = i;
+      if (::ioctl(fd, VIDIOC_ENUMOUTPUT, &o) != 0) break;
+      name = reinterpret_cast<const char*>(o.name);
+    } else {
+      v4l2_input in{};
+      in.index = i;
+      if (::ioctl(fd, VIDIOC_ENUMINPUT, &in) != 0) break;
+      name = reinterpret_cast<const char*>(in.name);
+    }
+    if (name.rfind("HDMI", 0) != 0) continue;
+    int index = static_cast<int>(i);
+    if (::ioctl(fd, output ? VIDIOC_S_OUTPUT : VIDIOC_S_INPUT, &index) != 0) return "cannot select " + name;
+    v4l2_dv_timings timings = V4L2_DV_BT_DMT_640X480P60;
+    if (::ioctl(fd, VIDIOC_S_DV_TIMINGS, &timings) != 0) return "VIDIOC_S_DV_TIMINGS 640x480p60 failed on " + name;
+    std::printf("  %s: %s at 640x480p60\n", output ? "output" : "input", name.c_str());
+    return "";
+  }
+  return std::string("no HDMI ") + (output ? "output" : "input");
 }
 
 V4l2CameraOptions Options(const std::string& path, const std::string& fourcc) {
@@ -134,6 +209,112 @@ int main(int argc, char** argv) {
     return camera.stats().stream_restarts >= 1 ? "" : "no restart";
   });
 
+  Check("loop: Gray-code scan from vivid's output through the software sync", [&]() -> std::string {
+    const std::string output = FindNode(V4L2_CAP_VIDEO_OUTPUT);
+    if (output.empty()) return "no video output node (vivid node_types 0x101)";
+    {
+      const int cap_fd = ::open(path.c_str(), O_RDWR | O_NONBLOCK);
+      const int out_fd = ::open(output.c_str(), O_RDWR | O_NONBLOCK);
+      if (cap_fd < 0 || out_fd < 0) return "cannot open the nodes";
+      std::string e = SelectHdmi(cap_fd, false);
+      if (e.empty()) e = SelectHdmi(out_fd, true);
+      if (e.empty()) e = SetNamedControl(cap_fd, "Loop Video", 1);
+      if (e.empty()) e = SetNamedControl(cap_fd, "OSD Text Mode", 2);  // none: no counters drawn over the loop
+      ::close(cap_fd);
+      ::close(out_fd);
+      if (!e.empty()) return e;
+    }
+    const std::string folder = out + "-loop";
+    const std::string station_file = "/tmp/loop-station.yaml";
+    const auto write_station = [&](double latency_ms) {
+      std::ofstream f(station_file);
+      f << "camera:\n  kind: v4l2\n  device: " << path << "\n  width: 640\n  height: 480\n"
+        << "  pixel_formats: [YUYV]\n  fps: 60\n  buffers: 4\n  frame_timeout_ms: 10000\n"
+        << "projector:\n  kind: v4l2_output\n  device: " << output << "\n  width: 640\n  height: 480\n"
+        << "  pixel_formats: [YUYV]\n  buffers: 4\n  show_timeout_ms: 10000\n"
+        << "sync:\n  policy: software\n  latency_ms: " << latency_ms << "\n  max_frames: 90\n  max_retries: 3\n"
+        // Without inverses (white and black decide each bit): half the patterns, so the emulated scan stays short.
+        << "patterns:\n  family: gray\n  params: {inverses: \"false\"}\n";
+    };
+    write_station(100);
+    LatencyOptions latency;
+    latency.trials = 5;
+    latency.max_frames = 90;
+    const MeasureLatencySummary measured = MeasureStationLatency(ReadStationConfig(station_file), latency);
+    // Emulation is uneven: the scan uses twice the largest measured value plus 50 ms.
+    const double used_ms = std::ceil(2 * measured.result.recommended_ms + 50);
+    std::printf("  latency through the loop: median %.1f ms, max %.1f ms (5 trials); scan uses %.0f ms\n",
+                measured.result.median_ms, measured.result.max_ms, used_ms);
+    write_station(used_ms);
+    // A stall of the emulator longer than any measured latency can still put an old pattern (or, when the
+    // projector's feeder thread is starved, vivid's own picture) into a frame the sync accepts. That is the
+    // emulation, not the sync: the check records again, at most twice, and reports every attempt.
+    RecordSummary summary;
+    std::vector<cv::Mat> frames;
+    PatternSequenceSpec spec;
+    int exact = 0;
+    for (int attempt = 1; attempt <= 3; ++attempt) {
+      RecordOptions record;
+      record.out = folder;
+      record.overwrite = true;
+      summary = RecordScan(ReadStationConfig(station_file), record);
+      std::printf("  attempt %d: %s\n", attempt, summary.BriefReport().c_str());
+      const Session session = Session::Open(folder);
+      spec = session.manifest().patterns;
+      frames = session.ReadView(0);
+      exact = 0;
+      const auto equal = [](const cv::Mat& a, const cv::Mat& b) {
+        cv::Mat diff;
+        cv::absdiff(a, b, diff);
+        return cv::countNonZero(diff) == 0;
+      };
+      for (size_t i = 0; i < frames.size(); ++i) {
+        if (equal(frames[i], RenderPattern(spec, static_cast<int>(i)))) {
+          ++exact;
+          continue;
+        }
+        int shows = -1;
+        for (int j = 0; j < static_cast<int>(frames.size()) && shows < 0; ++j) {
+          if (equal(frames[i], RenderPattern(spec, j))) shows = j;
+        }
+        if (shows >= 0) {
+          std::printf("  frame of pattern %zu shows pattern %d (accepted too early)\n", i, shows);
+        } else {
+          std::printf("  frame of pattern %zu is no pattern (vivid's own picture: the output queue ran dry)\n", i);
+        }
+      }
+      if (exact == static_cast<int>(frames.size())) break;
+    }
+    GrayDecodeOptions decode;
+    decode.subpixel = false;  // integer codes: projector pixel centres
+    const CodeMap codes = DecodeGray(GrayCodeOptionsFromSpec(spec), frames, decode);
+    int64_t valid = 0, agree = 0;
+    for (int y = 0; y < codes.label.rows; ++y) {
+      for (int x = 0; x < codes.label.cols; ++x) {
+        if (codes.label.at<uint8_t>(y, x) != static_cast<uint8_t>(CodeLabel::kValid)) continue;
+        ++valid;
+        agree += std::abs(codes.u.at<float>(y, x) - x) < 0.5f && std::abs(codes.v.at<float>(y, x) - y) < 0.5f;
+      }
+    }
+    const double pixels = double(codes.label.total());
+    const double coverage = valid / pixels;
+    const double agreement = valid > 0 ? double(agree) / valid : 0;
+    std::printf("  loop scan: %dx%d, %zu patterns, %d frames equal to their pattern, coverage %.2f %%, "
+                "codes agree %.3f %% (%lld of %lld), %d rejected frames, %d re-shows\n",
+                codes.label.cols, codes.label.rows, frames.size(), exact, 100 * coverage, 100 * agreement,
+                static_cast<long long>(agree), static_cast<long long>(valid), summary.rejected_frames,
+                summary.reshows);
+    // Back to the webcam input for the checks that follow.
+    const int cap = ::open(path.c_str(), O_RDWR | O_NONBLOCK);
+    int input = 0;
+    if (cap >= 0) ::ioctl(cap, VIDIOC_S_INPUT, &input);
+    if (cap >= 0) ::close(cap);
+    if (frames.size() != static_cast<size_t>(NumPatterns(spec))) return "session incomplete";
+    if (coverage < 0.99) return "coverage below 99 %";
+    if (agreement < 0.999) return "decoded codes disagree with the shown patterns (a frame of another pattern?)";
+    return "";
+  });
+
   Check("disconnect ends the recording, the partial session stays", [&]() -> std::string {
     GrayCodeOptions gray;
     gray.projector_width = 64;
@@ -166,6 +347,27 @@ int main(int argc, char** argv) {
     ReplayCamera replay(session, 0);
     for (size_t i = 0; i < frames; ++i) replay.Next();
     return "";
+  });
+
+  Check("a disconnected camera comes back by its path and streams again", [&]() -> std::string {
+    SystemV4l2Io io;
+    MonotonicClock clock;
+    auto camera = std::make_unique<V4l2Camera>(Options(path, "GREY"), nullptr, nullptr);
+    camera->Next();
+    if (const std::string e = Press(path, kVividDisconnect); !e.empty()) return e;
+    try {
+      for (int i = 0; i < 6; ++i) camera->Next();
+      return std::string("no DeviceGoneError");
+    } catch (const DeviceGoneError&) {
+    }
+    // vivid keeps the node away while a descriptor of it is open, like a real unplug.
+    if (WaitForV4l2Device(io, clock, path, 1000)) return std::string("the node opened while the old one was open");
+    camera.reset();
+    if (!WaitForV4l2Device(io, clock, path, 10000)) return std::string("not back within 10 s after closing");
+    V4l2Camera again(Options(path, "GREY"), nullptr, nullptr);
+    for (int i = 0; i < 4; ++i) again.Next();
+    std::printf("  back: %s streams %dx%d again\n", path.c_str(), again.format().width, again.format().height);
+    return std::string();
   });
 
   std::printf("RESULT: %d passed, %d failed\n", passed, failed);
