@@ -143,6 +143,10 @@ int RunCalibrateWizard(int argc, char** argv) {
   flags.Require("out");
   if (!flags.Parse(argc, argv, 2)) return 0;
   sim.seed = static_cast<uint64_t>(seed);
+  if (board_text.rfind("charuco", 0) == 0) {
+    ThrowInputError("stria calibrate --board", "the interactive wizard takes chessboards only so far",
+                    "Calibrate a recorded ChArUco session with --session DIR --non-interactive");
+  }
   sim.board = ParseBoardSize(board_text, square_mm, "stria calibrate --board");
   if (report.empty()) {
     report = out.size() > 5 && out.substr(out.size() - 5) == ".yaml" ? out.substr(0, out.size() - 5) : out;

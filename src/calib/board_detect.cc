@@ -2,17 +2,18 @@
 
 #include <algorithm>
 #include <cmath>
+#include <sstream>
 
 #include <opencv2/calib3d.hpp>
 #include <opencv2/imgproc.hpp>
 
+#include "calib/charuco_board.h"
+#include "pattern/charuco_layout.h"
 #include "util/error.h"
 #include "util/options.h"
 
 namespace stria {
-namespace {
-
-cv::Mat To8Bit(const cv::Mat& image) {
+cv::Mat BoardImageTo8Bit(const cv::Mat& image) {
   STRIA_CHECK(image.type() == CV_8UC1 || image.type() == CV_16UC1) << "board image type " << image.type();
   if (image.type() == CV_8UC1) return image;
   cv::Mat out;
@@ -21,7 +22,7 @@ cv::Mat To8Bit(const cv::Mat& image) {
 }
 
 // Mean gradient magnitude over the strongest 1 % of pixels, divided by the image's contrast (p99 - p1).
-double Sharpness(const cv::Mat& gray) {
+double EdgeSharpness(const cv::Mat& gray) {
   cv::Mat gx, gy, magnitude;
   cv::Sobel(gray, gx, CV_32F, 1, 0, 3, 1.0 / 8);
   cv::Sobel(gray, gy, CV_32F, 0, 1, 3, 1.0 / 8);
@@ -55,15 +56,38 @@ double BrightBorderFraction(const cv::Mat& gray) {
   return total > 0 ? static_cast<double>(bright) / total : 0;
 }
 
-}  // namespace
 
 std::string ChessboardSpec::Check() const {
   STRIA_CHECK_OPTION_GE(cols, 2);
   STRIA_CHECK_OPTION_GE(rows, 2);
-  STRIA_CHECK_OPTION(cols != rows, "cols = rows = " + std::to_string(cols) +
-                                       "; a square corner grid is ambiguous under rotation, use cols != rows");
   STRIA_CHECK_OPTION_GT(square_mm, 0.0);
+  if (kind == BoardKind::kChessboard) {
+    STRIA_CHECK_OPTION(cols != rows, "cols = rows = " + std::to_string(cols) +
+                                         "; a square corner grid is ambiguous under rotation, use cols != rows");
+    return {};
+  }
+  // ChArUco: the markers' ids resolve the rotation, so square grids are fine.
+  STRIA_CHECK_OPTION_GT(marker_mm, 0.0);
+  STRIA_CHECK_OPTION_LT(marker_mm, square_mm);
+  STRIA_CHECK_OPTION(ArucoDictionaryId(dictionary) >= 0,
+                     "dictionary = " + dictionary + "; must be one of " + ArucoDictionaryNames());
+  const int markers = CharucoMarkerCount(cols + 1, rows + 1);
+  STRIA_CHECK_OPTION(markers <= ArucoDictionarySize(dictionary),
+                     "dictionary = " + dictionary + " has " + std::to_string(ArucoDictionarySize(dictionary)) +
+                         " markers; a board of " + std::to_string(cols + 1) + "x" + std::to_string(rows + 1) +
+                         " squares needs " + std::to_string(markers) + ", use a larger dictionary");
   return {};
+}
+
+std::string ChessboardSpec::Describe() const {
+  std::ostringstream out;
+  if (kind == BoardKind::kChessboard) {
+    out << "chessboard " << cols << "x" << rows << " inner corners, " << square_mm << " mm squares";
+  } else {
+    out << "charuco " << cols + 1 << "x" << rows + 1 << " squares, " << square_mm << " mm squares, " << marker_mm
+        << " mm markers, " << dictionary;
+  }
+  return out.str();
 }
 
 std::vector<Eigen::Vector3d> ChessboardSpec::Corners() const {
@@ -93,6 +117,54 @@ ChessboardSpec ParseBoardSize(const std::string& text, double square_mm, const s
   return board;
 }
 
+ChessboardSpec ParseBoard(const std::string& text, double square_mm, const std::string& where) {
+  const std::string prefix = "charuco";
+  if (text.compare(0, prefix.size(), prefix) != 0) return ParseBoardSize(text, square_mm, where);
+  const std::string remedy = "Give a ChArUco board as charuco:SXxSY:SQUARE_MM:MARKER_MM:DICT (squares, not inner "
+                             "corners), e.g. charuco:11x8:20:15:DICT_5X5_100";
+  std::vector<std::string> fields;
+  size_t begin = 0;
+  while (true) {
+    const size_t colon = text.find(':', begin);
+    fields.push_back(text.substr(begin, colon == std::string::npos ? std::string::npos : colon - begin));
+    if (colon == std::string::npos) break;
+    begin = colon + 1;
+  }
+  if (fields[0] != prefix || fields.size() < 2 || fields.size() > 5) {
+    ThrowInputError(where, "'" + text + "' is not a ChArUco board", remedy);
+  }
+  ChessboardSpec board;
+  board.kind = BoardKind::kCharuco;
+  const auto number = [&](const std::string& field) {
+    size_t used = 0;
+    double value = 0;
+    try {
+      value = std::stod(field, &used);
+    } catch (const std::exception&) {
+      used = 0;
+    }
+    if (used == 0 || used != field.size()) {
+      ThrowInputError(where, "'" + field + "' in '" + text + "' is not a number", remedy);
+    }
+    return value;
+  };
+  const size_t x = fields[1].find('x');
+  if (x == std::string::npos) ThrowInputError(where, "'" + fields[1] + "' is not SXxSY squares", remedy);
+  const double squares_x = number(fields[1].substr(0, x)), squares_y = number(fields[1].substr(x + 1));
+  if (squares_x != std::floor(squares_x) || squares_y != std::floor(squares_y) || squares_x < 3 || squares_y < 3 ||
+      squares_x > 1000 || squares_y > 1000) {
+    ThrowInputError(where, "'" + fields[1] + "': a ChArUco board needs whole numbers of at least 3 squares", remedy);
+  }
+  board.cols = static_cast<int>(squares_x) - 1;
+  board.rows = static_cast<int>(squares_y) - 1;
+  board.square_mm = fields.size() > 2 ? number(fields[2]) : square_mm;
+  board.marker_mm = fields.size() > 3 ? number(fields[3]) : 0.75 * board.square_mm;
+  if (fields.size() > 4) board.dictionary = fields[4];
+  const std::string violation = board.Check();
+  if (!violation.empty()) ThrowInputError(where, violation, remedy);
+  return board;
+}
+
 const char* BoardStatusName(BoardStatus status) {
   switch (status) {
     case BoardStatus::kFound: return "found";
@@ -107,6 +179,7 @@ std::string BoardDetectOptions::Check() const {
   STRIA_CHECK_OPTION_GE(subpixel_half_window_px, 1);
   STRIA_CHECK_OPTION_GE(min_sharpness, 0.0);
   STRIA_CHECK_OPTION_GE(border_fraction, 0.0);
+  STRIA_CHECK_OPTION_GE(min_charuco_corners, 4);
   return {};
 }
 
@@ -114,9 +187,9 @@ BoardDetection DetectChessboard(const cv::Mat& image, const ChessboardSpec& boar
                                 const BoardDetectOptions& options) {
   STRIA_CHECK(board.Check().empty()) << board.Check();
   STRIA_CHECK(options.Check().empty()) << options.Check();
-  const cv::Mat gray = To8Bit(image);
+  const cv::Mat gray = BoardImageTo8Bit(image);
   BoardDetection detection;
-  detection.sharpness = Sharpness(gray);
+  detection.sharpness = EdgeSharpness(gray);
   const cv::Size pattern(board.cols, board.rows);
   std::vector<cv::Point2f> corners;
   const bool sharp = detection.sharpness >= options.min_sharpness;
@@ -155,8 +228,14 @@ BoardDetection DetectChessboard(const cv::Mat& image, const ChessboardSpec& boar
   const cv::Point2f& last = corners.back();
   if (first.x + first.y > last.x + last.y) std::reverse(corners.begin(), corners.end());
   for (const cv::Point2f& c : corners) detection.corners.emplace_back(c.x, c.y);
+  for (int k = 0; k < board.NumCorners(); ++k) detection.ids.push_back(k);
   detection.status = BoardStatus::kFound;
   return detection;
+}
+
+BoardDetection DetectBoard(const cv::Mat& image, const ChessboardSpec& board, const BoardDetectOptions& options) {
+  return board.kind == BoardKind::kCharuco ? DetectCharuco(image, board, options)
+                                           : DetectChessboard(image, board, options);
 }
 
 std::string ProjectorCornerOptions::Check() const {

@@ -13,21 +13,39 @@
 
 namespace stria {
 
-// A planar chessboard: inner corners per row (cols) and per column (rows), square side in mm. Board frame:
-// origin at the top-left inner corner, x along a row, y down the board, z into it; corner (i, j) at (i s, j s, 0),
-// stored row by row (i fastest), the order cv::findChessboardCorners returns.
+enum class BoardKind { kChessboard, kCharuco };
+
+// A planar calibration board: a chessboard, or a ChArUco board (a chessboard with ArUco markers in its white
+// squares, calib/charuco_board.h; its corners carry ids, so a partial view still gives usable corners).
+// cols x rows are the INNER corners (a ChArUco board of X x Y squares has (X - 1) x (Y - 1)); square side in mm.
+// Board frame: origin at the top-left inner corner, x along a row, y down the board, z into it; corner (i, j) at
+// (i s, j s, 0), stored row by row (i fastest), the order cv::findChessboardCorners returns and the order of
+// OpenCV's ChArUco corner ids. A ChArUco board's top-left square is black (OpenCV 4.6's layout).
 struct ChessboardSpec {
+  BoardKind kind = BoardKind::kChessboard;
   int cols = 9;
   int rows = 7;
   double square_mm = 20;  // mm
+  double marker_mm = 0;   // ChArUco only: side of the ArUco markers, mm (< square_mm)
+  std::string dictionary = "DICT_5X5_100";  // ChArUco only: OpenCV's predefined dictionary name
 
   std::string Check() const;
   int NumCorners() const { return cols * rows; }
   std::vector<Eigen::Vector3d> Corners() const;
+  // "chessboard 9x7 inner corners, 20 mm squares" or "charuco 11x8 squares, 20 mm squares, 15 mm markers,
+  // DICT_5X5_100": the calibration file's `board` key.
+  std::string Describe() const;
 };
+using BoardSpec = ChessboardSpec;
 
 // Parses "9x7" (inner corners, cols x rows). Throws InputError naming `where` when malformed.
 ChessboardSpec ParseBoardSize(const std::string& text, double square_mm, const std::string& where);
+
+// Parses a board given on the command line: "9x7" (a chessboard's inner corners; square side `square_mm`) or
+// "charuco:SXxSY:SQUARE:MARKER:DICT" (squares, mm, mm, a DICT_* name), e.g. "charuco:11x8:20:15:DICT_5X5_100";
+// "charuco:11x8" alone takes the square from `square_mm`, the marker as 0.75 of it and DICT_5X5_100. Throws
+// InputError naming `where` when malformed or invalid (a dictionary too small for the board's markers too).
+ChessboardSpec ParseBoard(const std::string& text, double square_mm, const std::string& where);
 
 enum class BoardStatus { kFound, kNotFound, kPartlyOutOfView, kBlurred };
 const char* BoardStatusName(BoardStatus status);
@@ -40,6 +58,9 @@ struct BoardDetectOptions {
   // A board is "partly out of view" when it is not found and the bright region (Otsu threshold of the image)
   // covers at least this fraction of the image border.
   double border_fraction = 0.05;
+  // ChArUco: fewer corners than this (interpolated from the decoded markers) and the pose is "not found"; each
+  // corner needs two neighbouring markers decoded (interpolateCornersCharuco's minMarkers).
+  int min_charuco_corners = 8;
 
   std::string Check() const;
 };
@@ -48,6 +69,10 @@ struct BoardDetection {
   BoardStatus status = BoardStatus::kNotFound;
   std::string reason;                    // for the operator: "" when found
   std::vector<Eigen::Vector2d> corners;  // camera pixels (pixel-centre convention), ChessboardSpec order
+  // ids[k]: the board corner (index into ChessboardSpec::Corners()) that corners[k] is. A chessboard gives all
+  // corners, ids 0..N-1; a ChArUco board the corners it saw, ascending ids (a partial view gives fewer).
+  std::vector<int> ids;
+  int markers = 0;                       // ChArUco: markers decoded
   double sharpness = 0;                  // the measure of BoardDetectOptions::min_sharpness
 };
 
@@ -58,6 +83,15 @@ struct BoardDetection {
 // 180° ambiguity resolved by image position).
 BoardDetection DetectChessboard(const cv::Mat& image, const ChessboardSpec& board,
                                 const BoardDetectOptions& options = {});
+
+// Shared by the detectors: a CV_8UC1 or CV_16UC1 image as 8 bits; the edge sharpness of
+// BoardDetectOptions::min_sharpness; the fraction of the image border in the bright (Otsu) class.
+cv::Mat BoardImageTo8Bit(const cv::Mat& image);
+double EdgeSharpness(const cv::Mat& gray);
+double BrightBorderFraction(const cv::Mat& gray);
+
+// Either detector, by board.kind: DetectChessboard or DetectCharuco (calib/charuco_board.h).
+BoardDetection DetectBoard(const cv::Mat& image, const ChessboardSpec& board, const BoardDetectOptions& options = {});
 
 struct ProjectorCornerOptions {
   // Half-size of the square window of decoded camera pixels around a corner; 0 = 0.6 of the distance to the

@@ -26,6 +26,7 @@ constexpr double kMaxFocalPerWidth = 20.0;
 constexpr double kMaxFocalSigmaFraction = 0.05;
 // The median of a 2-D Gaussian residual's length is sigma sqrt(2 ln 2).
 const double kMedianLengthPerSigma = std::sqrt(2 * std::log(2.0));
+constexpr int kUnprojectIterations = 12;  // fixed-point steps of UnprojectWithLens
 
 // LensModel::Project in Ceres' templated form (the formula of geometry/lens_model.h).
 template <typename T>
@@ -75,6 +76,55 @@ struct ProjectorCost {
     TransformPoint(camera_from_board, point, in_camera);
     TransformPoint(projector_from_camera, in_camera, in_projector);
     ProjectWithLens(lens, in_projector, pixel);
+    residual[0] = (pixel[0] - observed.x()) * weight;
+    residual[1] = (pixel[1] - observed.y()) * weight;
+    return true;
+  }
+};
+
+// The inverse of ProjectWithLens's distortion for one pixel: the normalised ray (x, y, 1) by fixed-point
+// iteration (converges for the distortions of real lenses; differentiable with Ceres' jets).
+template <typename T>
+void UnprojectWithLens(const T* lens, const Eigen::Vector2d& pixel, T* ray) {
+  const T xd = (T(pixel.x()) - lens[2]) / lens[0];
+  const T yd = (T(pixel.y()) - lens[3]) / lens[1];
+  T x = xd, y = yd;
+  for (int i = 0; i < kUnprojectIterations; ++i) {
+    const T r2 = x * x + y * y;
+    const T radial = T(1) + r2 * (lens[4] + r2 * (lens[5] + r2 * lens[8]));
+    const T dx = T(2) * lens[6] * x * y + lens[7] * (r2 + T(2) * x * x);
+    const T dy = lens[6] * (r2 + T(2) * y * y) + T(2) * lens[7] * x * y;
+    x = (xd - dx) / radial;
+    y = (yd - dy) / radial;
+  }
+  ray[0] = x;
+  ray[1] = y;
+  ray[2] = T(1);
+}
+
+// A dense plane-constrained observation: the camera pixel's ray meets the board plane (z = 0 of the board frame)
+// of its pose; that point is projected into the projector and compared with the decoded projector position.
+struct DenseCost {
+  Eigen::Vector2d camera_pixel;
+  Eigen::Vector2d observed;  // decoded projector position
+  double weight;
+  template <typename T>
+  bool operator()(const T* camera_lens, const T* projector_lens, const T* projector_from_camera,
+                  const T* camera_from_board, T* residual) const {
+    T ray[3];
+    UnprojectWithLens(camera_lens, camera_pixel, ray);
+    const T z_axis[3] = {T(0), T(0), T(1)};
+    T normal[3];
+    ceres::AngleAxisRotatePoint(camera_from_board, z_axis, normal);
+    // The plane holds the pose's translation: n . p = n . t.
+    const T along = normal[0] * ray[0] + normal[1] * ray[1] + normal[2] * ray[2];
+    const T offset = normal[0] * camera_from_board[3] + normal[1] * camera_from_board[4] +
+                     normal[2] * camera_from_board[5];
+    const T scale = offset / along;
+    const T in_camera[3] = {ray[0] * scale, ray[1] * scale, scale};
+    T in_projector[3], pixel[2];
+    TransformPoint(projector_from_camera, in_camera, in_projector);
+    ProjectWithLens(projector_lens, in_projector, pixel);
     residual[0] = (pixel[0] - observed.x()) * weight;
     residual[1] = (pixel[1] - observed.y()) * weight;
     return true;
@@ -131,8 +181,10 @@ struct Observation {
   int view;    // index into the input views
   int corner;
   bool projector;
-  Eigen::Vector2d pixel;
+  Eigen::Vector2d pixel;  // observed pixel (a dense sample's decoded projector position)
   bool inlier = true;
+  bool dense = false;           // a dense plane-constrained sample (DenseCost): projector is false
+  Eigen::Vector2d camera_pixel = Eigen::Vector2d::Zero();  // a dense sample's camera pixel
 };
 
 struct State {
@@ -161,7 +213,10 @@ ceres::LossFunction* MakeLoss(const CalibrateOptions& options, double scale) {
 // The residual (pixels) of one observation at `state`.
 Eigen::Vector2d Residual(const Observation& obs, const std::vector<Eigen::Vector3d>& corners, const State& state) {
   double r[2];
-  if (obs.projector) {
+  if (obs.dense) {
+    DenseCost{obs.camera_pixel, obs.pixel, 1.0}(state.camera.data(), state.projector.data(), state.extrinsics.data(),
+                                               state.poses[obs.view].data(), r);
+  } else if (obs.projector) {
     ProjectorCost{corners[obs.corner], obs.pixel, 1.0}(state.projector.data(), state.extrinsics.data(),
                                                        state.poses[obs.view].data(), r);
   } else {
@@ -174,7 +229,8 @@ struct SolveSetup {
   const std::vector<Eigen::Vector3d>* corners;
   const std::vector<Observation>* observations;
   std::vector<bool> view_used;
-  double weight_camera = 1, weight_projector = 1;
+  double weight_camera = 1, weight_projector = 1, weight_dense = 1;
+  bool use_dense = true;                       // include the dense samples (when there are any)
   bool fix_intrinsics_and_extrinsics = false;  // only the poses move (held-out view fit)
 };
 
@@ -187,6 +243,15 @@ ceres::Solver::Summary SolveState(const SolveSetup& setup, const CalibrateOption
   bool projector_used = false;
   for (const Observation& obs : *setup.observations) {
     if (!obs.inlier || !setup.view_used[obs.view]) continue;
+    if (obs.dense) {
+      if (!setup.use_dense) continue;
+      problem->AddResidualBlock(new ceres::AutoDiffCostFunction<DenseCost, 2, kIntrinsics, kIntrinsics, kPose, kPose>(
+                                    new DenseCost{obs.camera_pixel, obs.pixel, setup.weight_dense}),
+                                MakeLoss(options, options.loss_scale_px * setup.weight_dense), state->camera.data(),
+                                state->projector.data(), state->extrinsics.data(), state->poses[obs.view].data());
+      projector_used = true;
+      continue;
+    }
     const Eigen::Vector3d& point = (*setup.corners)[obs.corner];
     if (obs.projector) {
       problem->AddResidualBlock(new ceres::AutoDiffCostFunction<ProjectorCost, 2, kIntrinsics, kPose, kPose>(
@@ -339,6 +404,7 @@ void CalibrationData::AddView(const ViewObservation& view) {
   STRIA_CHECK_EQ(view.camera.size(), n);
   STRIA_CHECK_EQ(view.projector.size(), n);
   STRIA_CHECK_EQ(view.projector_valid.size(), n);
+  STRIA_CHECK(view.camera_valid.empty() || view.camera_valid.size() == n) << view.camera_valid.size() << " vs " << n;
   views_.push_back(view);
 }
 
@@ -355,7 +421,10 @@ CalibrationResult CalibrationData::Solve(const CalibrateOptions& options, const 
   int projector_views = 0;
   for (int v = 0; v < num_views; ++v) {
     result.views[v].view = views_[v].view;
-    const int valid = static_cast<int>(std::count(views_[v].projector_valid.begin(), views_[v].projector_valid.end(), true));
+    int valid = 0;
+    for (size_t k = 0; k < views_[v].projector_valid.size(); ++k) {
+      valid += views_[v].projector_valid[k] && views_[v].CameraValid(k);
+    }
     projector_view[v] = valid >= options.min_projector_corners;
     projector_views += projector_view[v];
   }
@@ -377,6 +446,7 @@ CalibrationResult CalibrationData::Solve(const CalibrateOptions& options, const 
     std::vector<cv::Point3f> object, object_p;
     std::vector<cv::Point2f> cam, cam_c, proj_c;
     for (size_t k = 0; k < corners.size(); ++k) {
+      if (!views_[v].CameraValid(k)) continue;  // a ChArUco corner out of view
       const cv::Point3f point(static_cast<float>(corners[k].x()), static_cast<float>(corners[k].y()), 0.f);
       object.push_back(point);
       cam.emplace_back(static_cast<float>(views_[v].camera[k].x()), static_cast<float>(views_[v].camera[k].y()));
@@ -431,9 +501,18 @@ CalibrationResult CalibrationData::Solve(const CalibrateOptions& options, const 
   std::vector<Observation> observations;
   for (int v = 0; v < num_views; ++v) {
     for (size_t k = 0; k < corners.size(); ++k) {
+      if (!views_[v].CameraValid(k)) continue;
       observations.push_back({v, static_cast<int>(k), false, views_[v].camera[k]});
       if (projector_view[v] && views_[v].projector_valid[k]) {
         observations.push_back({v, static_cast<int>(k), true, views_[v].projector[k]});
+      }
+    }
+    if (options.dense && projector_view[v]) {
+      for (const ViewObservation::DenseSample& sample : views_[v].dense) {
+        Observation obs{v, -1, false, sample.projector};
+        obs.dense = true;
+        obs.camera_pixel = sample.camera;
+        observations.push_back(obs);
       }
     }
   }
@@ -442,6 +521,7 @@ CalibrationResult CalibrationData::Solve(const CalibrateOptions& options, const 
   setup.corners = &corners;
   setup.observations = &observations;
   setup.view_used.assign(num_views, true);
+  setup.use_dense = false;  // the corners alone until the views and outliers are settled
 
   // Stage 1: robust solve with equal weights.
   ceres::Solver::Summary summary = SolveState(setup, options, &state);
@@ -453,7 +533,7 @@ CalibrationResult CalibrationData::Solve(const CalibrateOptions& options, const 
   const auto device_sigma = [&](bool projector) {
     std::vector<double> lengths;
     for (const Observation& obs : observations) {
-      if (obs.projector == projector && obs.inlier && setup.view_used[obs.view]) {
+      if (obs.projector == projector && !obs.dense && obs.inlier && setup.view_used[obs.view]) {
         lengths.push_back(Residual(obs, corners, state).norm());
       }
     }
@@ -462,7 +542,8 @@ CalibrationResult CalibrationData::Solve(const CalibrateOptions& options, const 
   for (const bool projector : {false, true}) {
     const double sigma = device_sigma(projector);
     for (Observation& obs : observations) {
-      if (obs.projector == projector && Residual(obs, corners, state).norm() > options.outlier_sigmas * sigma) {
+      if (obs.projector == projector && !obs.dense &&
+          Residual(obs, corners, state).norm() > options.outlier_sigmas * sigma) {
         obs.inlier = false;
       }
     }
@@ -472,7 +553,7 @@ CalibrationResult CalibrationData::Solve(const CalibrateOptions& options, const 
     double sum = 0;
     int count = 0;
     for (const Observation& obs : observations) {
-      if (obs.view == v && obs.inlier) {
+      if (obs.view == v && obs.inlier && !obs.dense) {
         sum += Residual(obs, corners, state).squaredNorm();
         ++count;
       }
@@ -485,7 +566,7 @@ CalibrationResult CalibrationData::Solve(const CalibrateOptions& options, const 
   for (int v = 0; v < num_views; ++v) {
     int total = 0, rejected = 0;
     for (const Observation& obs : observations) {
-      if (obs.view != v) continue;
+      if (obs.view != v || obs.dense) continue;
       ++total;
       rejected += !obs.inlier;
     }
@@ -520,6 +601,34 @@ CalibrationResult CalibrationData::Solve(const CalibrateOptions& options, const 
   result.sigma_projector_px = device_sigma(true);
   setup.weight_camera = 1 / result.sigma_camera_px;
   setup.weight_projector = 1 / result.sigma_projector_px;
+  // Dense samples: their own robust sigma and outliers, at the corners' solution, and again after a solve with
+  // them (the corners' solution's own error inflates the first estimate).
+  const auto dense_sigma = [&]() {
+    std::vector<double> lengths;
+    for (const Observation& obs : observations) {
+      if (obs.dense && obs.inlier && setup.view_used[obs.view]) lengths.push_back(Residual(obs, corners, state).norm());
+    }
+    return std::max(Median(lengths) / kMedianLengthPerSigma, 1e-6);
+  };
+  const auto reject_dense = [&](double sigma) {
+    for (Observation& obs : observations) {
+      if (obs.dense && obs.inlier && Residual(obs, corners, state).norm() > options.outlier_sigmas * sigma) {
+        obs.inlier = false;
+      }
+    }
+  };
+  const bool dense = options.dense &&
+                     std::any_of(observations.begin(), observations.end(), [](const Observation& o) { return o.dense; });
+  if (dense) {
+    result.sigma_dense_px = dense_sigma();
+    reject_dense(result.sigma_dense_px);
+    setup.use_dense = true;
+    setup.weight_dense = 1 / result.sigma_dense_px;
+    SolveState(setup, options, &state);
+    result.sigma_dense_px = dense_sigma();
+    reject_dense(result.sigma_dense_px);
+    setup.weight_dense = 1 / result.sigma_dense_px;
+  }
   std::unique_ptr<ceres::Problem> problem;
   summary = SolveState(setup, options, &state, &problem);
   if (!summary.IsSolutionUsable() || summary.termination_type == ceres::FAILURE) {
@@ -533,9 +642,20 @@ CalibrationResult CalibrationData::Solve(const CalibrateOptions& options, const 
   // Residual statistics.
   double sum_camera = 0, sum_projector = 0;
   int count_camera = 0, count_projector = 0;
+  double sum_dense = 0;
   for (const Observation& obs : observations) {
     ViewReport& report = result.views[obs.view];
     if (!setup.view_used[obs.view]) continue;
+    if (obs.dense) {
+      if (!dense) continue;
+      if (obs.inlier) {
+        sum_dense += Residual(obs, corners, state).squaredNorm();
+        ++result.dense_points;
+      } else {
+        ++result.dense_outliers;
+      }
+      continue;
+    }
     if (!obs.inlier) {
       (obs.projector ? report.projector_outliers : report.camera_outliers)++;
       ++result.outliers;
@@ -569,6 +689,7 @@ CalibrationResult CalibrationData::Solve(const CalibrateOptions& options, const 
   calibration.rms_projector_px = std::sqrt(sum_projector / std::max(1, count_projector));
   calibration.rms_stereo_px = std::sqrt((sum_camera + sum_projector) / std::max(1, count_camera + count_projector));
   calibration.source = "stria calibrate";
+  result.rms_dense_px = result.dense_points > 0 ? std::sqrt(sum_dense / result.dense_points) : 0;
   result.training_rms_px = calibration.rms_stereo_px;
   for (int v = 0; v < num_views; ++v) {
     if (setup.view_used[v]) result.camera_from_board[v] = FromPose(state.poses[v]);
@@ -627,11 +748,12 @@ CalibrationResult CalibrationData::Solve(const CalibrateOptions& options, const 
       test.view_used.assign(num_views, false);
       test.view_used[held] = true;
       test.fix_intrinsics_and_extrinsics = true;
+      test.use_dense = false;  // the held-out pose is fitted to its corners, its dense samples only train
       SolveState(test, fast, &trial);
       double sum = 0;
       int count = 0;
       for (const Observation& obs : observations) {
-        if (obs.view == held && obs.inlier) {
+        if (obs.view == held && obs.inlier && !obs.dense) {
           sum += Residual(obs, corners, trial).squaredNorm();
           ++count;
         }
@@ -698,6 +820,10 @@ std::string CalibrationReport(const CalibrationResult& result) {
       << " px (OpenCV's own figures, all observations)\n";
   out << "  RMS camera " << c.rms_camera_px << " px, projector " << c.rms_projector_px << " px, stereo "
       << c.rms_stereo_px << " px (2-D residual lengths)\n";
+  if (result.dense_points > 0) {
+    out << "  dense plane-constrained samples " << result.dense_points << " (" << result.dense_outliers
+        << " rejected), RMS " << result.rms_dense_px << " projector px\n";
+  }
   if (worst) out << "  worst view " << worst->view << ": " << worst->rms_px << " px\n";
   for (const ViewReport& view : result.views) {
     if (!view.used) out << "  view " << view.view << " " << view.reason << "\n";

@@ -28,9 +28,22 @@ namespace stria {
 // The observations of one board pose. camera[k] and projector[k] belong to corner k of ChessboardSpec::Corners().
 struct ViewObservation {
   int view = 0;                              // the session's view index (for reports)
-  std::vector<Eigen::Vector2d> camera;       // all corners (a pose without a found board is not added)
+  std::vector<Eigen::Vector2d> camera;       // one per board corner (a pose without a found board is not added)
   std::vector<Eigen::Vector2d> projector;    // same size as camera
   std::vector<bool> projector_valid;         // same size; false where the projector corner was rejected
+  // Same size, or empty when every corner was seen (a chessboard). false where the camera did not see corner k
+  // (a ChArUco board in partial view): camera[k] and projector[k] are then not used.
+  std::vector<bool> camera_valid;
+
+  bool CameraValid(size_t k) const { return camera_valid.empty() || camera_valid[k]; }
+
+  // Optional dense observations: decoded board pixels, each a camera pixel centre and the projector position the
+  // Gray code gave there (CalibrateOptions::dense uses them).
+  struct DenseSample {
+    Eigen::Vector2d camera;
+    Eigen::Vector2d projector;
+  };
+  std::vector<DenseSample> dense;
 };
 
 enum class RobustLoss { kNone, kHuber, kCauchy };
@@ -56,6 +69,13 @@ struct CalibrateOptions {
   bool uncertainty = true;           // covariance, sigmas, projection uncertainty
   bool cross_validation = true;      // leave-one-pose-out
   int uncertainty_grid = 16;         // grid points per image axis for the projection uncertainty
+  // Dense plane-constrained observations (ViewObservation::dense): each sample adds a projector residual, the
+  // camera pixel's ray (through the camera lens) meets its pose's board plane and that point, projected into the
+  // projector, is compared with the decoded position. They get their own robust sigma, weight and outlier
+  // rejection (as the corners of a device); they do not enter the corner RMS figures, the view rejection or the
+  // cross-validation. Their errors are correlated (the decoder smooths along stripe edges), so the sigmas of a
+  // dense solve are optimistic.
+  bool dense = false;
 
   std::string Check() const;
 };
@@ -80,6 +100,8 @@ struct CalibrationResult {
   int views_rejected = 0;
   int num_residuals = 0, num_parameters = 0;  // scalar residuals and free parameters of the final problem
   double sigma_camera_px = 0, sigma_projector_px = 0;  // estimated per-coordinate observation noise
+  int dense_points = 0, dense_outliers = 0;  // CalibrateOptions::dense: inlier and rejected dense samples
+  double sigma_dense_px = 0, rms_dense_px = 0;  // their noise estimate and RMS (projector pixels)
 
   // 1-sigma uncertainties (0 where fixed), order of LensModel::Params (fx fy cx cy k1 k2 p1 p2 k3).
   std::array<double, LensModel::kNumParams> camera_sigma{}, projector_sigma{};

@@ -22,8 +22,13 @@ struct SessionCalibrationOptions {
   GrayDecodeOptions decode;
   ProjectorCornerOptions corners;
   CalibrateOptions calibrate;
-  // A pose with fewer valid projector corners than this fraction of the board's is reported as unusable.
+  // A pose with fewer valid projector corners than this fraction of the corners the camera found (all of a
+  // chessboard's, those in view of a ChArUco board) is reported as unusable.
   double min_projector_corner_fraction = 0.5;
+  // Dense board samples per pose for CalibrateOptions::dense (ViewObservation::dense; 0 = none): decoded pixels
+  // on a regular grid inside the hull of the board's corners, on its white squares only (white - black at least
+  // half the pose's 90th percentile there: the black squares decode with a tenth of the contrast).
+  int dense_samples = 400;
 
   std::string Check() const;
 };

@@ -1,0 +1,132 @@
+// Test support for the calib tests (not part of the library): simulated board poses with their truth, observed
+// either at the observation level (true corners plus Gaussian noise) or through the simulated rig's renderer.
+#pragma once
+
+#include <cstdint>
+#include <random>
+#include <vector>
+
+#include <opencv2/core/mat.hpp>
+
+#include "calib/calibrate.h"
+#include "pattern/gray_code.h"
+#include "sim/board_session.h"
+#include "sim/sim_rig.h"
+#include "util/error.h"
+
+namespace stria {
+
+struct SyntheticBoards {
+  BoardTruth truth;
+  ChessboardSpec board;
+};
+
+// A dense board (15x11 inner corners of 12 mm) at strongly tilted poses (35 to 65 deg) that reach the image's
+// corners of the default (full-size) rig: with the full five-coefficient model free, the principal point is the
+// weakest parameter (it trades against p1, p2), and this is about the best-conditioned set of 20 poses that keeps
+// the board whole in both views.
+inline SyntheticBoards MakeSyntheticBoards(int poses, uint64_t seed) {
+  SimSceneOptions scene;
+  scene.name = "board";
+  scene.board_cols = 15;
+  scene.board_rows = 11;
+  scene.board_square_mm = 12;
+  BoardPoseOptions options;
+  options.min_tilt_deg = 35;
+  options.max_tilt_deg = 65;
+  options.min_distance_mm = 250;
+  options.max_distance_mm = 450;
+  options.centre_fraction = 0.9;
+  options.poses = poses;
+  options.seed = seed;
+  SyntheticBoards s;
+  s.truth = RandomBoardPoses(DefaultSimCalibration(), scene, options);
+  s.board.cols = s.truth.cols;
+  s.board.rows = s.truth.rows;
+  s.board.square_mm = s.truth.square_mm;
+  return s;
+}
+
+// The true corners of every pose plus independent Gaussian noise of noise_px per coordinate in both devices; with
+// dense_per_view > 0 also that many dense samples per pose (ViewObservation::dense): random points of the board's
+// area through the true camera lens (the exact camera position) and the true projector lens (plus Gaussian noise
+// of dense_noise_px per coordinate). Both sigmas must be > 0 (a noise-free solve has no sigmas to report).
+inline CalibrationData ObserveWithNoise(const SyntheticBoards& s, double noise_px, std::mt19937_64& rng,
+                                        int dense_per_view = 0, double dense_noise_px = 0) {
+  const RigCalibration& rig = s.truth.calibration;
+  CalibrationData data(s.board, rig.camera.width, rig.camera.height, rig.projector.width, rig.projector.height);
+  std::normal_distribution<double> noise(0.0, noise_px);
+  STRIA_CHECK(noise_px > 0 && (dense_per_view == 0 || dense_noise_px > 0));
+  for (size_t v = 0; v < s.truth.poses.size(); ++v) {
+    ViewObservation view;
+    view.view = static_cast<int>(v);
+    for (size_t k = 0; k < s.truth.poses[v].camera_corners.size(); ++k) {
+      view.camera.push_back(s.truth.poses[v].camera_corners[k] + Eigen::Vector2d(noise(rng), noise(rng)));
+      view.projector.push_back(s.truth.poses[v].projector_corners[k] + Eigen::Vector2d(noise(rng), noise(rng)));
+      view.projector_valid.push_back(true);
+    }
+    std::uniform_real_distribution<double> along_x(0, (s.truth.cols - 1) * s.truth.square_mm);
+    std::uniform_real_distribution<double> along_y(0, (s.truth.rows - 1) * s.truth.square_mm);
+    std::normal_distribution<double> dense_noise(0.0, dense_per_view > 0 ? dense_noise_px : 1.0);
+    const Rigid3d& camera_from_board = s.truth.poses[v].camera_from_board;
+    for (int i = 0; i < dense_per_view; ++i) {
+      const Eigen::Vector3d in_camera = camera_from_board * Eigen::Vector3d(along_x(rng), along_y(rng), 0);
+      const Eigen::Vector2d dense_error(dense_noise(rng), dense_noise(rng));
+      Eigen::Vector2d camera, projector;
+      if (!rig.camera.Project(in_camera, &camera) || !rig.projector.Project(rig.projector_from_camera * in_camera, &projector)) {
+        continue;
+      }
+      view.dense.push_back({camera, projector + dense_error});
+    }
+    data.AddView(view);
+  }
+  return data;
+}
+
+// Poses of a 9x7 board of 20 mm squares for the rendered tests: the simulated rig scaled by `scale` (0.5: a
+// 640x512 camera and a 512x384 projector), 1 % sensor noise, supersampling 2, tilts 20 to 50 deg.
+struct RenderedBoards {
+  BoardTruth truth;
+  ChessboardSpec board;
+  GrayCodeOptions code;
+  SimRigOptions rig_options;
+};
+
+inline RenderedBoards MakeRenderedBoards(int poses, uint64_t seed, double scale = 0.5) {
+  RenderedBoards out;
+  out.rig_options.rig = ScaledSimCalibration(scale);
+  out.rig_options.scene.name = "board";
+  out.rig_options.scene.board_cols = 9;
+  out.rig_options.scene.board_rows = 7;
+  out.rig_options.scene.board_square_mm = 20;
+  out.rig_options.photometry.noise_sigma = 0.01;
+  out.rig_options.photometry.supersampling = 2;
+  out.rig_options.seed = seed;
+  BoardPoseOptions pose_options;
+  pose_options.poses = poses;
+  pose_options.seed = seed;
+  pose_options.margin_px = 6;
+  pose_options.max_tilt_deg = 50;
+  out.truth = RandomBoardPoses(out.rig_options.rig, out.rig_options.scene, pose_options);
+  out.board.cols = 9;
+  out.board.rows = 7;
+  out.board.square_mm = 20;
+  out.code.projector_width = out.rig_options.rig.projector.width;
+  out.code.projector_height = out.rig_options.rig.projector.height;
+  return out;
+}
+
+// The full Gray-code sequence of pose `view` rendered with `options` (noise draw view * 1000 + frame index).
+inline std::vector<cv::Mat> RenderBoardPose(const RenderedBoards& poses, const SimRigOptions& options, int view) {
+  SimRigOptions pose_options = options;
+  pose_options.scene.camera_from_board = poses.truth.poses[view].camera_from_board;
+  const SimRig rig(pose_options);
+  std::vector<cv::Mat> frames;
+  const std::vector<GrayFrame> sequence = GrayCodeFrames(poses.code);
+  for (size_t i = 0; i < sequence.size(); ++i) {
+    frames.push_back(rig.Render(RenderGrayFrame(poses.code, sequence[i]), view * 1000 + static_cast<int>(i)));
+  }
+  return frames;
+}
+
+}  // namespace stria
