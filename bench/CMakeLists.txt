@@ -17,3 +17,11 @@ stria_add_benchmark(triangulate_bench stria_triangulate)
 stria_add_benchmark(sim_render_bench stria_sim)
 stria_add_benchmark(colour_stripe_bench stria_triangulate stria_sim OpenMP::OpenMP_CXX)
 stria_add_benchmark(carve_bench stria_carve stria_sim)
+# Fusion against Open3D 0.16 (python3-open3d, run as open3d_tsdf.py from this folder).
+stria_add_benchmark(fuse_bench stria_fuse_testing stria_fuse)
+target_compile_definitions(fuse_bench PRIVATE STRIA_BENCH_SOURCE_DIR="${CMAKE_CURRENT_SOURCE_DIR}")
+if(STRIA_BUILD_TESTS)
+  # The smoke run: a 0.15-scale rig and 1 mm voxels (the 0.4-scale default takes minutes).
+  set_tests_properties(bench/fuse_bench PROPERTIES
+      ENVIRONMENT "STRIA_FUSE_BENCH_RIG_SCALE=0.15;STRIA_FUSE_BENCH_VOXEL_MM=1")
+endif()

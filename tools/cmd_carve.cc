@@ -34,6 +34,10 @@ int RunCarve(int argc, char** argv) {
   flags.AddString("reconstruction", &options.reconstruction,
                   "folder of the views' reconstructions (default: SESSION/reconstruction)");
   flags.AddBool("evaluate", &options.evaluate, "measure against the session's ground truth");
+  flags.AddBool("empty-scene", &options.use_empty_scene,
+                "carve the rays of pixels that match the session's empty-scene capture (docs/carving.md)");
+  flags.AddDouble("empty-noise", &options.empty_scene.noise_sigma,
+                  "camera noise per frame for the empty-scene match, fraction of full scale");
   flags.Require("out");
   if (!flags.Parse(argc, argv, 2)) return 0;
   options.reconstruct.write_previews = false;

@@ -13,6 +13,10 @@ void AddFuseFlags(FlagParser* flags, FuseScanOptions* options) {
   flags->AddDouble("truncation", &options->fuse.tsdf.truncation_mm, "TSDF truncation, mm (0 = 4 voxels)");
   flags->AddBool("fill-holes", &options->fuse.tsdf.fill_holes, "close the surface where empty meets unseen");
   flags->AddBool("carve", &options->use_carve, "bound the hole filling by the carve (src/carve)");
+  flags->AddInt("fill-closing", &options->fuse.tsdf.fill_closing_voxels,
+                "close gaps of about 2 N voxels in the hole filling's solid (tunnels of seen-through pixels)");
+  flags->AddDouble("support-band", &options->support_band_mm,
+                   "band above the plate where the object's cross-section is extruded down, mm (0 = off)");
   flags->AddDouble("carve-voxel", &options->carve.voxel_mm, "the carve's voxel edge, mm");
   flags->AddBool("skip-registration", &options->fuse.skip_registration, "trust the turntable poses as they are");
   flags->AddDouble("icp-distance", &options->fuse.registration.max_correspondence_mm,

@@ -18,6 +18,9 @@ namespace {
 
 using Clock = std::chrono::steady_clock;
 
+// The free depth of a pixel whose whole ray is empty (beyond any working box), mm.
+constexpr float kWholeRay = 1e30f;
+
 double SecondsSince(Clock::time_point start) {
   return std::chrono::duration<double>(Clock::now() - start).count();
 }
@@ -172,7 +175,7 @@ std::vector<Device> BuildDevices(const RigCalibration& rig, const std::vector<Ca
   const double projector_radius2 = MaxRadius2(projector);
   const float margin = static_cast<float>(options.margin_mm);
   std::vector<Device> devices;
-  int64_t decoded_total = 0;
+  int64_t decoded_total = 0, background_total = 0;
   for (const CarveView& view : views) {
     const std::string name = "view " + std::to_string(view.view);
     if (view.depth.type() != CV_32FC1 || view.depth.cols != camera.width || view.depth.rows != camera.height) {
@@ -183,13 +186,47 @@ std::vector<Device> BuildDevices(const RigCalibration& rig, const std::vector<Ca
     cv::Mat camera_free(camera.height, camera.width, CV_32FC1, cv::Scalar(0));
     cv::Mat projector_free(projector.height, projector.width, CV_32FC1,
                            cv::Scalar(std::numeric_limits<float>::infinity()));
-    int64_t decoded = 0;
+    const bool has_background = !view.background.empty();
+    if (has_background && (view.background.type() != CV_8UC1 || view.background.cols != camera.width ||
+                           view.background.rows != camera.height)) {
+      ThrowInputError(name, "its background mask is not a " + std::to_string(camera.width) + "x" +
+                                std::to_string(camera.height) + " 8-bit image (the calibration's camera)",
+                      "Compare the view with an empty-scene capture of the same camera");
+    }
+    const Rigid3d turntable_from_camera = Inverse(view.camera_from_turntable);
+    const auto inside_box = [&](const Eigen::Vector3d& point) {
+      const Eigen::Vector3d p = turntable_from_camera * point;
+      return (p.array() >= options.box_min_mm.array()).all() && (p.array() <= options.box_max_mm.array()).all();
+    };
+    // A background pixel's ray is empty up to where it comes within margin_mm of the box's floor (the plate, on
+    // which the object stands: a surface that close to the plate may match the empty scene), else all through.
+    const double floor_z = options.box_min_mm.z() + options.margin_mm;
+    const Eigen::Vector3d camera_centre = turntable_from_camera.translation;
+    const auto background_free = [&](const cv::Vec2d& ray) {
+      const double dz = (turntable_from_camera.rotation * Eigen::Vector3d(ray[0], ray[1], 1)).z();
+      if (camera_centre.z() <= floor_z) return 0.0f;
+      if (dz >= 0) return kWholeRay;
+      return static_cast<float>((floor_z - camera_centre.z()) / dz);  // camera depth of the floor crossing
+    };
+    int64_t decoded = 0, background = 0;
     for (int y = 0; y < camera.height; ++y) {
       for (int x = 0; x < camera.width; ++x) {
         const float z = view.depth.at<float>(y, x);
-        if (!std::isfinite(z) || !(z > 0)) continue;
+        const bool has_point = std::isfinite(z) && z > 0;
+        bool whole_ray = false;
+        if (has_background && view.background.at<uint8_t>(y, x) != 0) {
+          const cv::Vec2d ray = rays.at<cv::Vec2d>(y, x);
+          whole_ray = !(has_point && std::isfinite(ray[0]) &&
+                        inside_box(static_cast<double>(z) * Eigen::Vector3d(ray[0], ray[1], 1)));
+          if (whole_ray && std::isfinite(ray[0])) {
+            camera_free.at<float>(y, x) = background_free(ray);
+            ++background;
+          }
+        }
+        if (!has_point) continue;
         ++decoded;
-        camera_free.at<float>(y, x) = std::max(0.0f, z - margin);
+        float& free = camera_free.at<float>(y, x);
+        free = std::max(free, std::max(0.0f, z - margin));
         if (!options.use_projector) continue;
         const cv::Vec2d ray = rays.at<cv::Vec2d>(y, x);
         if (!std::isfinite(ray[0])) continue;
@@ -203,11 +240,12 @@ std::vector<Device> BuildDevices(const RigCalibration& rig, const std::vector<Ca
         cell = std::min(cell, std::max(0.0f, static_cast<float>(in_projector.z()) - margin));
       }
     }
-    if (decoded == 0) {
+    if (decoded == 0 && background == 0) {
       STRIA_LOG(Warning) << name << ": no decoded pixels; it proves nothing and is left out of the carve";
       continue;
     }
     decoded_total += decoded;
+    background_total += background;
     projector_free.setTo(0, projector_free == std::numeric_limits<float>::infinity());
     Device cam;
     cam.lens = camera;
@@ -231,6 +269,7 @@ std::vector<Device> BuildDevices(const RigCalibration& rig, const std::vector<Ca
   if (stats) {
     stats->views = static_cast<int>(views.size());
     stats->decoded_pixels = decoded_total;
+    stats->background_pixels = background_total;
     stats->memory_bytes = 0;
     for (const Device& device : devices) stats->memory_bytes += device.free.Bytes();
   }

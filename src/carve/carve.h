@@ -41,6 +41,11 @@ struct CarveView {
   int view = 0;                   // the session's view index (for messages)
   Rigid3d camera_from_turntable;  // the view's pose
   cv::Mat depth;                  // CV_32FC1, camera Z in mm, NaN where no point (the camera's size)
+  // Optional (empty: none): CV_8UC1 of the camera's size, non-zero where the pixel is proven to see the
+  // background (EmptySceneBackground, carve/empty_scene.h): its ray is empty through the box, up to where it
+  // comes within margin_mm of the box's floor (the plate), unless its own decoded point lies inside the box
+  // (then the decode wins and the flag is ignored).
+  cv::Mat background;
 };
 
 enum class VoxelState : uint8_t {
@@ -67,6 +72,7 @@ VoxelGrid MakeVoxelGrid(const CarveOptions& options);
 struct CarveStats {
   int views = 0;
   int64_t decoded_pixels = 0;      // over all views
+  int64_t background_pixels = 0;   // pixels whose whole ray carves from CarveView::background, over all views
   int64_t nodes = 0;               // octree nodes (CarveOctree) or voxels (CarveDense)
   int64_t leaves = 0;              // octree leaves (CarveOctree)
   int64_t unknown_voxels = 0;      // finest voxels left in the carve
@@ -107,8 +113,9 @@ class CarveOctree {
 };
 
 // Builds the carve of `views` with the octree. Throws InputError (naming the view) for a view whose depth map is
-// not CV_32FC1 of the camera's size; a view without decoded pixels is skipped with a warning (it proves
-// nothing); no views at all, or none with decoded pixels, is an InputError ("nothing to carve").
+// not CV_32FC1 of the camera's size, or whose background mask is not CV_8UC1 of that size; a view without decoded
+// (or background) pixels is skipped with a warning (it proves nothing); no views at all, or none with decoded
+// pixels, is an InputError ("nothing to carve").
 CarveOctree CarveWithOctree(const RigCalibration& rig, const std::vector<CarveView>& views,
                             const CarveOptions& options, CarveStats* stats = nullptr);
 

@@ -212,6 +212,60 @@ TEST(Carve, BadInput) {
   EXPECT_THAT(InputErrorText([&] { CarveWithOctree(rig, views, fine); }), HasSubstr("more than 2^max_depth"));
 }
 
+// Background masks alone (no decoded pixel): every pixel whose centre ray misses the sphere by more than a pixel
+// is background, so the carve is a visual hull; it contains the sphere and is looser than the depth maps' carve.
+// A background flag on a pixel whose decoded point lies in the box is ignored (the decode wins).
+TEST(Carve, BackgroundMasksCarveWholeRays) {
+  const RigCalibration rig = SmallRig();
+  const SphereScene scene;
+  const std::vector<CarveView> decoded = SphereViews(rig, kTiltedAxis, 8, scene);
+  std::vector<CarveView> masked = decoded;
+  for (CarveView& view : masked) {
+    const Eigen::Vector3d centre = view.camera_from_turntable * Eigen::Vector3d::Zero();
+    view.background = cv::Mat(rig.camera.height, rig.camera.width, CV_8UC1, cv::Scalar(0));
+    for (int y = 0; y < rig.camera.height; ++y) {
+      for (int x = 0; x < rig.camera.width; ++x) {
+        Eigen::Vector3d ray;
+        if (!rig.camera.Unproject(Eigen::Vector2d(x, y), &ray)) continue;
+        const Eigen::Vector3d d = ray.normalized();
+        const double miss = (centre - centre.dot(d) * d).norm() - scene.radius;  // ray-to-sphere distance, mm
+        const double pixel_mm = 2 * centre.z() / rig.camera.fx;                   // two pixels at the sphere
+        if (miss > pixel_mm) view.background.at<uint8_t>(y, x) = 255;
+      }
+    }
+    view.depth = cv::Mat(view.depth.size(), CV_32FC1, cv::Scalar(std::numeric_limits<float>::quiet_NaN()));
+  }
+  const CarveOptions options = SphereCarveOptions();
+  CarveStats hull_stats, depth_stats;
+  const CarveOctree hull = CarveWithOctree(rig, masked, options, &hull_stats);
+  CarveWithOctree(rig, decoded, options, &depth_stats);
+  EXPECT_EQ(hull_stats.decoded_pixels, 0);
+  EXPECT_GT(hull_stats.background_pixels, 0);
+  const CarveMetrics metrics =
+      EvaluateCarve(hull.grid(), hull.ToDense(), SphereSamples(scene.radius, 20000),
+                    std::vector<uint8_t>(static_cast<size_t>(hull.grid().NumVoxels()), 0));
+  EXPECT_EQ(metrics.samples_outside, 0);
+  EXPECT_GT(hull_stats.unknown_voxels, depth_stats.unknown_voxels);
+  // The sphere's volume is 113 cm3; the hull of 8 views holds it and the box (1000 cm3) is mostly carved.
+  EXPECT_LT(hull_stats.unknown_volume_mm3, 400e3);
+
+  // Flags on pixels that decoded a point of the sphere (inside the box) are ignored; those on the wall (beyond
+  // the box) carve their whole ray, which the wall's decoded depth did already: the same carve.
+  std::vector<CarveView> contradicted = decoded;
+  for (CarveView& view : contradicted) view.background = (view.depth == view.depth);  // 255 where decoded
+  CarveStats contradicted_stats;
+  CarveWithOctree(rig, contradicted, options, &contradicted_stats);
+  EXPECT_EQ(contradicted_stats.unknown_voxels, depth_stats.unknown_voxels);
+  EXPECT_GT(contradicted_stats.background_pixels, 0);
+  EXPECT_EQ(contradicted_stats.decoded_pixels, depth_stats.decoded_pixels);
+
+  CarveView bad = decoded[0];
+  bad.view = 5;
+  bad.background = cv::Mat(10, 10, CV_8UC1, cv::Scalar(0));
+  EXPECT_THAT(InputErrorText([&] { CarveWithOctree(rig, {bad}, options); }),
+              HasSubstr("view 5: its background mask is not a 320x256 8-bit image"));
+}
+
 TEST(EvaluateCarve, IouOfTwoBoxesIsExact) {
   // Grid of 1 mm voxels over [0, 20]^3; the carve is [2, 12]^3 (voxel-aligned), the solid a closed box mesh
   // [4, 14] x [2, 12] x [2, 12]: intersection 8 x 10 x 10 = 800, union 2 x 1000 - 800 = 1200.
@@ -284,7 +338,7 @@ TEST(PointIndex, MatchesBruteForce) {
   std::uniform_real_distribution<double> uniform(-10, 10);
   std::vector<Eigen::Vector3d> points;
   for (int i = 0; i < 2000; ++i) points.emplace_back(uniform(TestRng()), uniform(TestRng()), uniform(TestRng()));
-  const PointIndex index(points, 1.5);
+  const PointIndex index(points);
   for (int q = 0; q < 500; ++q) {
     const Eigen::Vector3d query(uniform(TestRng()) * 1.2, uniform(TestRng()) * 1.2, uniform(TestRng()) * 1.2);
     double best = std::numeric_limits<double>::infinity();

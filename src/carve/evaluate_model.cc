@@ -76,162 +76,87 @@ std::vector<Eigen::Vector3d> SampleSurface(const TriangleMesh& mesh, double spac
   return samples;
 }
 
-PointIndex::PointIndex(const std::vector<Eigen::Vector3d>& points, double cell_mm) : cell_mm_(cell_mm) {
-  STRIA_CHECK_GT(cell_mm, 0.0);
-  std::vector<int64_t> keys(points.size());
-  for (size_t i = 0; i < points.size(); ++i) keys[i] = Key(CellOf(points[i]));
-  order_.resize(points.size());
-  std::iota(order_.begin(), order_.end(), 0);
-  std::sort(order_.begin(), order_.end(),
-            [&](int a, int b) { return keys[static_cast<size_t>(a)] < keys[static_cast<size_t>(b)]; });
-  sorted_keys_.reserve(points.size());
-  points_.reserve(points.size());
-  for (const int i : order_) {
-    sorted_keys_.push_back(keys[static_cast<size_t>(i)]);
-    points_.push_back(points[static_cast<size_t>(i)]);
-  }
-}
-
-Eigen::Vector3i PointIndex::CellOf(const Eigen::Vector3d& point) const {
-  return Eigen::Vector3i(static_cast<int>(std::floor(point.x() / cell_mm_)),
-                         static_cast<int>(std::floor(point.y() / cell_mm_)),
-                         static_cast<int>(std::floor(point.z() / cell_mm_)));
-}
-
-int64_t PointIndex::Key(const Eigen::Vector3i& cell) const {
-  // 21 bits per axis, offset to be non-negative: cells within +-2^20 of the origin (cells of 0.1 mm: +-100 m).
-  constexpr int64_t kOffset = int64_t{1} << 20;
-  return ((int64_t{cell.z()} + kOffset) << 42) | ((int64_t{cell.y()} + kOffset) << 21) | (int64_t{cell.x()} + kOffset);
-}
+PointIndex::PointIndex(const std::vector<Eigen::Vector3d>& points) : points_(points), tree_(points, points, 8) {}
 
 int PointIndex::Nearest(const Eigen::Vector3d& query, double max_distance_mm, double* distance) const {
-  const Eigen::Vector3i center = CellOf(query);
-  const int rings = static_cast<int>(std::ceil(max_distance_mm / cell_mm_));
-  double best2 = max_distance_mm * max_distance_mm;
-  int best = -1;
-  for (int ring = 0; ring <= rings; ++ring) {
-    // Points in ring r + 1 or beyond are at least r cells away.
-    if (best >= 0 && best2 <= std::pow((ring - 1) * cell_mm_, 2) && ring > 0) break;
-    for (int dz = -ring; dz <= ring; ++dz) {
-      for (int dy = -ring; dy <= ring; ++dy) {
-        for (int dx = -ring; dx <= ring; ++dx) {
-          if (std::max({std::abs(dx), std::abs(dy), std::abs(dz)}) != ring) continue;
-          const int64_t key = Key(center + Eigen::Vector3i(dx, dy, dz));
-          const auto [lo, hi] = std::equal_range(sorted_keys_.begin(), sorted_keys_.end(), key);
-          for (auto it = lo; it != hi; ++it) {
-            const size_t i = static_cast<size_t>(it - sorted_keys_.begin());
-            const double d2 = (points_[i] - query).squaredNorm();
-            if (d2 <= best2) {
-              best2 = d2;
-              best = order_[i];
-            }
-          }
-        }
-      }
-    }
+  return tree_.Nearest(
+      query, max_distance_mm,
+      [&](int i) { return (points_[static_cast<size_t>(i)] - query).squaredNorm(); }, distance);
+}
+
+Eigen::Vector3d ClosestPointOnTriangle(const Eigen::Vector3d& p, const Eigen::Vector3d& a, const Eigen::Vector3d& b,
+                                       const Eigen::Vector3d& c) {
+  const Eigen::Vector3d ab = b - a, ac = c - a, ap = p - a;
+  const double d1 = ab.dot(ap), d2 = ac.dot(ap);
+  if (d1 <= 0 && d2 <= 0) return a;
+  const Eigen::Vector3d bp = p - b;
+  const double d3 = ab.dot(bp), d4 = ac.dot(bp);
+  if (d3 >= 0 && d4 <= d3) return b;
+  const double vc = d1 * d4 - d3 * d2;
+  if (vc <= 0 && d1 >= 0 && d3 <= 0) return a + d1 / (d1 - d3) * ab;
+  const Eigen::Vector3d cp = p - c;
+  const double d5 = ab.dot(cp), d6 = ac.dot(cp);
+  if (d6 >= 0 && d5 <= d6) return c;
+  const double vb = d5 * d2 - d1 * d6;
+  if (vb <= 0 && d2 >= 0 && d6 <= 0) return a + d2 / (d2 - d6) * ac;
+  const double va = d3 * d6 - d5 * d4;
+  if (va <= 0 && (d4 - d3) >= 0 && (d5 - d6) >= 0) return b + (d4 - d3) / ((d4 - d3) + (d5 - d6)) * (c - b);
+  const double denominator = va + vb + vc;
+  if (!(std::abs(denominator) > 0)) {
+    const double da = ap.squaredNorm(), db = bp.squaredNorm(), dc = cp.squaredNorm();
+    return da <= db && da <= dc ? a : (db <= dc ? b : c);
   }
-  if (best >= 0) *distance = std::sqrt(best2);
-  return best;
+  const double v = vb / denominator, w = vc / denominator;
+  return a + v * ab + w * ac;
 }
 
 namespace {
 
-// 21 bits per axis, offset to be non-negative: cells within +-2^20 of the origin.
-int64_t CellKey(const Eigen::Vector3i& cell) {
-  constexpr int64_t kOffset = int64_t{1} << 20;
-  return ((int64_t{cell.z()} + kOffset) << 42) | ((int64_t{cell.y()} + kOffset) << 21) | (int64_t{cell.x()} + kOffset);
-}
-
-Eigen::Vector3i CellOfPoint(const Eigen::Vector3d& point, double cell) {
-  return Eigen::Vector3i(static_cast<int>(std::floor(point.x() / cell)), static_cast<int>(std::floor(point.y() / cell)),
-                         static_cast<int>(std::floor(point.z() / cell)));
-}
-
-// The closest point of triangle abc to p (Ericson, Real-Time Collision Detection, 5.1.5), squared distance.
-double SquaredDistanceToTriangle(const Eigen::Vector3d& p, const Eigen::Vector3d& a, const Eigen::Vector3d& b,
-                                 const Eigen::Vector3d& c) {
-  const Eigen::Vector3d ab = b - a, ac = c - a, ap = p - a;
-  const double d1 = ab.dot(ap), d2 = ac.dot(ap);
-  if (d1 <= 0 && d2 <= 0) return ap.squaredNorm();
-  const Eigen::Vector3d bp = p - b;
-  const double d3 = ab.dot(bp), d4 = ac.dot(bp);
-  if (d3 >= 0 && d4 <= d3) return bp.squaredNorm();
-  const double vc = d1 * d4 - d3 * d2;
-  if (vc <= 0 && d1 >= 0 && d3 <= 0) return (p - (a + d1 / (d1 - d3) * ab)).squaredNorm();
-  const Eigen::Vector3d cp = p - c;
-  const double d5 = ab.dot(cp), d6 = ac.dot(cp);
-  if (d6 >= 0 && d5 <= d6) return cp.squaredNorm();
-  const double vb = d5 * d2 - d1 * d6;
-  if (vb <= 0 && d2 >= 0 && d6 <= 0) return (p - (a + d2 / (d2 - d6) * ac)).squaredNorm();
-  const double va = d3 * d6 - d5 * d4;
-  if (va <= 0 && (d4 - d3) >= 0 && (d5 - d6) >= 0) {
-    return (p - (b + (d4 - d3) / ((d4 - d3) + (d5 - d6)) * (c - b))).squaredNorm();
+BoxTree TriangleTree(const std::vector<Eigen::Vector3d>& corners) {
+  const size_t n = corners.size() / 3;
+  std::vector<Eigen::Vector3d> lower(n), upper(n);
+  for (size_t f = 0; f < n; ++f) {
+    lower[f] = corners[3 * f].cwiseMin(corners[3 * f + 1]).cwiseMin(corners[3 * f + 2]);
+    upper[f] = corners[3 * f].cwiseMax(corners[3 * f + 1]).cwiseMax(corners[3 * f + 2]);
   }
-  const double denominator = va + vb + vc;
-  if (!(std::abs(denominator) > 0)) return std::min({ap.squaredNorm(), bp.squaredNorm(), cp.squaredNorm()});
-  const double v = vb / denominator, w = vc / denominator;
-  return (p - (a + v * ab + w * ac)).squaredNorm();
+  return BoxTree(lower, upper, 4);
+}
+
+std::vector<Eigen::Vector3d> Corners(const TriangleMesh& mesh) {
+  std::vector<Eigen::Vector3d> corners;
+  corners.reserve(3 * mesh.faces.size());
+  for (const Eigen::Vector3i& face : mesh.faces) {
+    for (int k = 0; k < 3; ++k) {
+      STRIA_CHECK(face[k] >= 0 && static_cast<size_t>(face[k]) < mesh.vertices.size()) << "face index " << face[k];
+      corners.push_back(mesh.vertices[static_cast<size_t>(face[k])]);
+    }
+  }
+  return corners;
 }
 
 }  // namespace
 
-TriangleIndex::TriangleIndex(const TriangleMesh& mesh, double cell_mm) : mesh_(mesh), cell_mm_(cell_mm) {
-  STRIA_CHECK_GT(cell_mm, 0.0);
-  std::vector<std::pair<int64_t, int>> entries;
-  for (size_t f = 0; f < mesh_.faces.size(); ++f) {
-    const Eigen::Vector3i& face = mesh_.faces[f];
-    Eigen::Vector3d lo = mesh_.vertices[static_cast<size_t>(face[0])], hi = lo;
-    for (int corner = 1; corner < 3; ++corner) {
-      lo = lo.cwiseMin(mesh_.vertices[static_cast<size_t>(face[corner])]);
-      hi = hi.cwiseMax(mesh_.vertices[static_cast<size_t>(face[corner])]);
-    }
-    const Eigen::Vector3i c0 = CellOfPoint(lo, cell_mm_), c1 = CellOfPoint(hi, cell_mm_);
-    for (int z = c0.z(); z <= c1.z(); ++z) {
-      for (int y = c0.y(); y <= c1.y(); ++y) {
-        for (int x = c0.x(); x <= c1.x(); ++x) {
-          entries.emplace_back(CellKey(Eigen::Vector3i(x, y, z)), static_cast<int>(f));
-        }
-      }
-    }
+TriangleIndex::TriangleIndex(const TriangleMesh& mesh) : corners_(Corners(mesh)), tree_(TriangleTree(corners_)) {}
+
+int TriangleIndex::Nearest(const Eigen::Vector3d& query, double max_distance_mm, Eigen::Vector3d* closest,
+                           double* distance) const {
+  const int triangle = tree_.Nearest(
+      query, max_distance_mm,
+      [&](int f) {
+        const size_t k = 3 * static_cast<size_t>(f);
+        return (ClosestPointOnTriangle(query, corners_[k], corners_[k + 1], corners_[k + 2]) - query).squaredNorm();
+      },
+      distance);
+  if (triangle >= 0 && closest) {
+    const size_t k = 3 * static_cast<size_t>(triangle);
+    *closest = ClosestPointOnTriangle(query, corners_[k], corners_[k + 1], corners_[k + 2]);
   }
-  std::sort(entries.begin(), entries.end());
-  sorted_keys_.reserve(entries.size());
-  triangles_.reserve(entries.size());
-  for (const auto& [key, triangle] : entries) {
-    sorted_keys_.push_back(key);
-    triangles_.push_back(triangle);
-  }
+  return triangle;
 }
 
 double TriangleIndex::Distance(const Eigen::Vector3d& query, double max_distance_mm) const {
-  const Eigen::Vector3i center = CellOfPoint(query, cell_mm_);
-  const int rings = static_cast<int>(std::ceil(max_distance_mm / cell_mm_));
-  double best2 = max_distance_mm * max_distance_mm;
-  bool found = false;
-  for (int ring = 0; ring <= rings; ++ring) {
-    if (found && ring > 0 && best2 <= std::pow((ring - 1) * cell_mm_, 2)) break;
-    for (int dz = -ring; dz <= ring; ++dz) {
-      for (int dy = -ring; dy <= ring; ++dy) {
-        for (int dx = -ring; dx <= ring; ++dx) {
-          if (std::max({std::abs(dx), std::abs(dy), std::abs(dz)}) != ring) continue;
-          const int64_t key = CellKey(center + Eigen::Vector3i(dx, dy, dz));
-          const auto [lo, hi] = std::equal_range(sorted_keys_.begin(), sorted_keys_.end(), key);
-          for (auto it = lo; it != hi; ++it) {
-            const size_t entry = static_cast<size_t>(it - sorted_keys_.begin());
-            const Eigen::Vector3i& face = mesh_.faces[static_cast<size_t>(triangles_[entry])];
-            const double d2 = SquaredDistanceToTriangle(query, mesh_.vertices[static_cast<size_t>(face[0])],
-                                                        mesh_.vertices[static_cast<size_t>(face[1])],
-                                                        mesh_.vertices[static_cast<size_t>(face[2])]);
-            if (d2 <= best2) {
-              best2 = d2;
-              found = true;
-            }
-          }
-        }
-      }
-    }
-  }
-  return found ? std::sqrt(best2) : -1.0;
+  double distance = -1;
+  return Nearest(query, max_distance_mm, nullptr, &distance) >= 0 ? distance : -1.0;
 }
 
 std::vector<uint8_t> ObservedSamples(const std::vector<Eigen::Vector3d>& samples, const LensModel& camera,
@@ -289,10 +214,9 @@ ModelMetrics EvaluateModel(const TriangleMesh& model, const TriangleMesh& truth,
   STRIA_CHECK(truth_observed.empty() || truth_observed.size() == truth_samples.size())
       << truth_observed.size() << " flags for " << truth_samples.size() << " truth samples";
   const auto observed = [&](int i) { return truth_observed.empty() || truth_observed[static_cast<size_t>(i)]; };
-  const double cell = std::max(2 * options.sample_spacing_mm, options.tau_mm);
-  const TriangleIndex truth_surface(truth, cell);
-  const TriangleIndex model_surface(model, cell);
-  const PointIndex truth_index(truth_samples, cell);
+  const TriangleIndex truth_surface(truth);
+  const TriangleIndex model_surface(model);
+  const PointIndex truth_index(truth_samples);
   const double cap = options.max_distance_mm;
 
   ModelMetrics metrics;

@@ -1,7 +1,8 @@
 // Evaluation of a 3D model against the true object (docs/carving.md "Evaluation"): DTU-style accuracy and
 // completeness from point samples of the two surfaces, F-score at tau and Chamfer distance, split into the
 // observed and unobserved parts of the truth; and the carve's containment of the true surface and its IoU with
-// the true solid. Everything in the turntable frame, mm. No PCL: the nearest-neighbour structure is a grid hash.
+// the true solid. Everything in the turntable frame, mm. No PCL: nearest neighbours come from a bounding-box
+// tree (box_tree.h).
 #pragma once
 
 #include <cstdint>
@@ -11,6 +12,7 @@
 #include <Eigen/Core>
 #include <opencv2/core/mat.hpp>
 
+#include "carve/box_tree.h"
 #include "carve/carve.h"
 #include "geometry/lens_model.h"
 #include "geometry/mesh.h"
@@ -22,37 +24,41 @@ namespace stria {
 // area), the same for the same seed.
 std::vector<Eigen::Vector3d> SampleSurface(const TriangleMesh& mesh, double spacing_mm, uint64_t seed = 1);
 
-// Nearest neighbours among fixed points, by a uniform grid hash of cell `cell_mm`.
+// Nearest neighbours among fixed points, exact, by a bounding-box tree (box_tree.h): about log(n) per query
+// whatever the search radius.
 class PointIndex {
  public:
-  PointIndex(const std::vector<Eigen::Vector3d>& points, double cell_mm);
+  explicit PointIndex(const std::vector<Eigen::Vector3d>& points);
   // The index of the point nearest to `query` within `max_distance_mm` (its distance in *distance), or -1 when
   // there is none that near.
   int Nearest(const Eigen::Vector3d& query, double max_distance_mm, double* distance) const;
 
  private:
-  int64_t Key(const Eigen::Vector3i& cell) const;
-  Eigen::Vector3i CellOf(const Eigen::Vector3d& point) const;
-  std::vector<Eigen::Vector3d> points_;  // in key order
-  double cell_mm_;
-  std::vector<int64_t> sorted_keys_;  // cell key of each point, sorted
-  std::vector<int> order_;            // the caller's index of each point
+  std::vector<Eigen::Vector3d> points_;
+  BoxTree tree_;
 };
 
-// Nearest points on a triangle mesh's surface (exact point-triangle distances), by a uniform grid of cells
-// `cell_mm` holding every triangle whose bounding box meets them. Keeps a copy of the mesh.
+// Nearest points on a triangle mesh's surface: exact point-triangle distances (Ericson's closest point) over a
+// bounding-box tree of the triangles. Keeps a copy of the vertices.
 class TriangleIndex {
  public:
-  TriangleIndex(const TriangleMesh& mesh, double cell_mm);
+  explicit TriangleIndex(const TriangleMesh& mesh);
   // The distance from `query` to the surface when it is within `max_distance_mm`; -1 otherwise.
   double Distance(const Eigen::Vector3d& query, double max_distance_mm) const;
+  // The nearest triangle (index into the mesh's faces) within `max_distance_mm`, or -1; with its closest point
+  // and distance (either may be null).
+  int Nearest(const Eigen::Vector3d& query, double max_distance_mm, Eigen::Vector3d* closest,
+              double* distance) const;
 
  private:
-  TriangleMesh mesh_;
-  double cell_mm_;
-  std::vector<int64_t> sorted_keys_;  // one entry per (cell, triangle) pair, sorted by cell key
-  std::vector<int> triangles_;        // the triangle of each entry
+  std::vector<Eigen::Vector3d> corners_;  // three per triangle
+  BoxTree tree_;
 };
+
+// The exact closest point of triangle abc to p (Ericson, Real-Time Collision Detection, 5.1.5; a degenerate
+// triangle gives its nearest corner).
+Eigen::Vector3d ClosestPointOnTriangle(const Eigen::Vector3d& p, const Eigen::Vector3d& a, const Eigen::Vector3d& b,
+                                       const Eigen::Vector3d& c);
 
 // The truth one view saw, for the observed / unobserved split.
 struct TruthView {

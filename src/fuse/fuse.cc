@@ -1,5 +1,6 @@
 #include "fuse/fuse.h"
 
+#include <algorithm>
 #include <chrono>
 #include <cstdio>
 #include <limits>
@@ -137,13 +138,16 @@ FuseResult Fuse(const LensModel& camera, const std::vector<FuseView>& views, con
   // 4. TSDF and surface.
   LogHeading("Fuse: TSDF at " + Fixed(options.tsdf.voxel_mm, 2) + " mm and surface");
   start = std::chrono::steady_clock::now();
+  TsdfOptions tsdf = options.tsdf;
+  // The support band is measured from the given box's bottom (the plate); the volume may start above it.
+  if (box_given) tsdf.support_band_mm = std::max(0.0, tsdf.support_band_mm - (result.box_min.z() - options.box_min.z()));
   std::vector<TsdfView> tsdf_views;
   for (size_t i = 0; i < views.size(); ++i) {
     tsdf_views.push_back({filtered[i].depth, filtered[i].weight, views[i].points, filtered[i].normals,
                           result.camera_from_turntable[i]});
   }
   filtered.clear();
-  result.mesh = FuseTsdf(tsdf_views, camera, result.box_min, result.box_max, options.tsdf, carve, &result.tsdf,
+  result.mesh = FuseTsdf(tsdf_views, camera, result.box_min, result.box_max, tsdf, carve, &result.tsdf,
                          &result.vertex_observed);
   result.stages.push_back({"tsdf", SecondsSince(start)});
   result.topology = CheckMeshTopology(result.mesh);
@@ -165,7 +169,8 @@ std::string FuseResult::BriefReport() const {
     out << "registration: worst view RMS " << Fixed(worst, 3) << " mm\n";
   }
   out << "volume: " << tsdf.voxels << " voxels (" << Fixed(tsdf.memory_mb, 0) << " MB), observed " << tsdf.observed
-      << ", empty " << tsdf.empty << ", unseen " << tsdf.unseen << " (filled " << tsdf.filled << ")\n";
+      << ", empty " << tsdf.empty << ", unseen " << tsdf.unseen << " (filled " << tsdf.filled << "), closed " << tsdf.closed
+      << ", unsupported " << tsdf.unsupported << "\n";
   out << "mesh: " << mesh.vertices.size() << " vertices, " << mesh.faces.size() << " faces, "
       << topology.components << " component(s), "
       << (topology.watertight_manifold() ? "watertight and manifold" : "NOT watertight/manifold") << " ("
@@ -220,6 +225,8 @@ void WriteFuseOutputs(const std::string& folder, const FuseResult& result) {
   json.Add("empty", result.tsdf.empty);
   json.Add("unseen", result.tsdf.unseen);
   json.Add("filled", result.tsdf.filled);
+  json.Add("closed", result.tsdf.closed);
+  json.Add("unsupported", result.tsdf.unsupported);
   json.Add("memory_mb", result.tsdf.memory_mb);
   json.Add("components_kept", result.tsdf.components_kept);
   json.Add("components_dropped", result.tsdf.components_dropped);

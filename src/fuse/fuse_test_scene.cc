@@ -37,6 +37,7 @@ TurntableScene MakeTurntableScene(const TurntableSceneOptions& options) {
   MakeDirectories(options.work_folder);
   TurntableScene scene;
   scene.rig = options.rig_scale == 1.0 ? DefaultSimCalibration() : ScaledSimCalibration(options.rig_scale);
+  if (!options.lens_distortion) scene.rig.camera.dist = {0, 0, 0, 0, 0};
   // The bunny upright (its file is y-up, the camera y-down), centred, largest extent object_size_mm.
   TriangleMesh bunny = ReadMesh(kBunnyPath);
   bunny.Transform(Rigid3d(AxisAngle(Eigen::Vector3d::UnitX(), kPi), Eigen::Vector3d::Zero()));
@@ -135,7 +136,12 @@ ModelScore ScoreModel(const TriangleMesh& model, const TurntableScene& scene, do
   // distance over 30 000 is steady to well below the tolerances, and the exact point-to-mesh search is costly).
   std::vector<Eigen::Vector3d> vertices, fill;
   std::vector<Eigen::Vector3d> on_observed;
-  const size_t stride = std::max<size_t>(1, model.vertices.size() / 30000);
+#if defined(__SANITIZE_ADDRESS__)
+  constexpr size_t kMaxScoredVertices = 12000;  // the sanitizer pass's time budget (docs/fusion.md)
+#else
+  constexpr size_t kMaxScoredVertices = 30000;
+#endif
+  const size_t stride = std::max<size_t>(1, model.vertices.size() / kMaxScoredVertices);
   int64_t measured_count = 0;
   for (size_t n = 0; n < model.vertices.size(); n += stride) {
     if (!vertex_observed) {

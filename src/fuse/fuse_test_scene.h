@@ -16,6 +16,7 @@ namespace stria {
 
 struct TurntableSceneOptions {
   double rig_scale = 0.4;       // ScaledSimCalibration scale (1 = the full 1280x1024 rig)
+  bool lens_distortion = true;  // false: the camera without distortion (for pinhole-only fusers: Open3D)
   int views = 12;               // evenly spaced turntable angles
   double object_size_mm = 100;  // the bunny's largest extent
   double distance_mm = 500;     // from the camera to the object's centre

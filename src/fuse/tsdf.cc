@@ -45,6 +45,32 @@ constexpr std::array<std::array<int, 4>, 6> kTetrahedra = {{
     {0, 1, 3, 7}, {0, 1, 5, 7}, {0, 2, 3, 7}, {0, 2, 6, 7}, {0, 4, 5, 7}, {0, 4, 6, 7},
 }};
 
+// Max (dilate = true) or min filter of a 0/1 mask over a cube of side 2 r + 1, separably along x, y and z.
+// Samples beyond the grid count as 0 for the max and are ignored for the min.
+void BoxFilter(std::vector<uint8_t>* mask, int nx, int ny, int nz, int r, bool dilate, int threads) {
+  const int64_t strides[3] = {1, nx, static_cast<int64_t>(nx) * ny};
+  const int sizes[3] = {nx, ny, nz};
+  std::vector<uint8_t> out(mask->size());
+  for (int axis = 0; axis < 3; ++axis) {
+    const int a1 = (axis + 1) % 3, a2 = (axis + 2) % 3;
+#pragma omp parallel for num_threads(threads) schedule(static)
+    for (int q = 0; q < sizes[a2]; ++q) {
+      for (int p = 0; p < sizes[a1]; ++p) {
+        const int64_t row = p * strides[a1] + q * strides[a2];
+        for (int t = 0; t < sizes[axis]; ++t) {
+          uint8_t value = dilate ? 0 : 1;
+          for (int d = std::max(0, t - r); d <= std::min(sizes[axis] - 1, t + r); ++d) {
+            const uint8_t m = (*mask)[row + d * strides[axis]];
+            value = dilate ? std::max(value, m) : std::min(value, m);
+          }
+          out[row + t * strides[axis]] = value;
+        }
+      }
+    }
+    mask->swap(out);
+  }
+}
+
 }  // namespace
 
 std::string TsdfOptions::Check() const {
@@ -52,6 +78,8 @@ std::string TsdfOptions::Check() const {
   STRIA_CHECK_OPTION_GE(truncation_mm, 0.0);
   STRIA_CHECK_OPTION_GE(min_component_fraction, 0.0);
   STRIA_CHECK_OPTION_LE(min_component_fraction, 1.0);
+  STRIA_CHECK_OPTION_GE(fill_closing_voxels, 0);
+  STRIA_CHECK_OPTION_GE(support_band_mm, 0.0);
   STRIA_CHECK_OPTION_GE(threads, 0);
   return {};
 }
@@ -304,6 +332,50 @@ TriangleMesh FuseTsdf(const std::vector<TsdfView>& views, const LensModel& camer
         if (vertex_observed) measured[padded] = weight[index] > 0;
       }
     }
+  }
+  if (options.fill_holes && options.support_band_mm > 0) {
+    const int top = std::min(nz - 1, static_cast<int>(std::ceil(options.support_band_mm / voxel)));
+    int64_t unsupported = 0;
+#pragma omp parallel for num_threads(threads) schedule(static) reduction(+ : unsupported)
+    for (int j = 0; j < ny; ++j) {
+      for (int i = 0; i < nx; ++i) {
+        auto padded_of = [&](int k) {
+          return (i + 1) + static_cast<int64_t>(px) * ((j + 1) + static_cast<int64_t>(py) * (k + 1));
+        };
+        if (field[padded_of(top)] < 0) continue;
+        for (int k = 0; k < top; ++k) {
+          const int64_t index = i + static_cast<int64_t>(nx) * (j + static_cast<int64_t>(ny) * k);
+          const bool filled_voxel = !(weight[index] > 0) && !(state[index] & kSeenEmpty) && field[padded_of(k)] < 0;
+          if (!filled_voxel) continue;
+          field[padded_of(k)] = 1.0f;
+          ++unsupported;
+        }
+      }
+    }
+    stats.unsupported = unsupported;
+  }
+  if (options.fill_holes && options.fill_closing_voxels > 0) {
+    // Close the solid; flip only seen-through voxels without TSDF weight (never the measured band or padding).
+    std::vector<uint8_t> solid(field.size());
+    for (size_t n = 0; n < field.size(); ++n) solid[n] = field[n] < 0;
+    BoxFilter(&solid, px, py, pz, options.fill_closing_voxels, true, threads);
+    BoxFilter(&solid, px, py, pz, options.fill_closing_voxels, false, threads);
+    int64_t closed = 0;
+#pragma omp parallel for num_threads(threads) schedule(static) reduction(+ : closed)
+    for (int k = 0; k < nz; ++k) {
+      for (int j = 0; j < ny; ++j) {
+        for (int i = 0; i < nx; ++i) {
+          const int64_t index = i + static_cast<int64_t>(nx) * (j + static_cast<int64_t>(ny) * k);
+          const int64_t padded =
+              (i + 1) + static_cast<int64_t>(px) * ((j + 1) + static_cast<int64_t>(py) * (k + 1));
+          if (solid[padded] && field[padded] > 0 && !(weight[index] > 0)) {
+            field[padded] = -1.0f;
+            ++closed;
+          }
+        }
+      }
+    }
+    stats.closed = closed;
   }
   stats.observed = observed;
   stats.empty = empty;

@@ -41,6 +41,18 @@ struct TsdfOptions {
   double voxel_mm = 0.5;
   double truncation_mm = 0;  // 0 = 4 voxels; must cover the depth noise (about 3 sigma)
   bool fill_holes = true;    // close the surface where empty meets unseen (else unseen counts as empty)
+  // The hole filling's solid (unseen voxels inside the carve, and the observed inside) is closed
+  // morphologically by this many voxels (a cube of side 2 r + 1): seen-through voxels WITHOUT TSDF weight in
+  // gaps narrower than about 2 r voxels inside it become solid. A single seen-through pixel ray leaves a tube of
+  // empty voxels through unseen space; each such tube is a tunnel (a handle) of the surface. 0 = off.
+  int fill_closing_voxels = 1;
+  // Turntable scans: the band of this height at the bottom of the box (z from box_min.z, the box standing on
+  // the plate) is where a camera looking along the plate cannot see: its rays there end on the plate, which at
+  // such grazing angles rarely decodes, so the band is unseen around the object, not only under it, and the hole
+  // filling would lay a slab over the whole plate. Within the band an unseen voxel is solid only where the
+  // voxel of its column at the band's top is solid: the object's cross-section there continues straight down to
+  // the plate it stands on. 0 = off (no plate at the box's bottom).
+  double support_band_mm = 0;
   // Components of the mesh with fewer faces than this fraction of the largest are dropped (floaters).
   double min_component_fraction = 0.02;
   int threads = 0;  // 0 = all cores
@@ -66,6 +78,8 @@ struct TsdfStats {
   int64_t empty = 0;     // seen through, without weight
   int64_t unseen = 0;
   int64_t filled = 0;    // unseen voxels made solid by the hole filling
+  int64_t closed = 0;    // seen-through voxels made solid by the closing (fill_closing_voxels)
+  int64_t unsupported = 0;  // unseen voxels of the support band left empty (support_band_mm)
   int components_kept = 0;
   int components_dropped = 0;
   double integrate_seconds = 0;

@@ -16,3 +16,4 @@ stria_add_test(MODULE pipeline NAME record_test SRCS record_test.cc LINK_LIBS st
 # stria fuse / stria scan: the fused model of a multi-view session (docs/fusion.md).
 target_sources(stria_pipeline PRIVATE fuse_scan.cc)
 target_link_libraries(stria_pipeline PUBLIC stria_fuse)
+stria_add_test(MODULE pipeline NAME fuse_scan_test SRCS fuse_scan_test.cc LINK_LIBS stria_pipeline)

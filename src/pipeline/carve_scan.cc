@@ -45,6 +45,7 @@ void WriteCarveReport(const std::string& path, const CarveScanSummary& s) {
   json.Add("voxel_mm", s.carve.voxel_mm).Add("margin_mm", s.carve.margin_mm).Add("dilate_px", s.carve.dilate_px);
   json.Add("use_projector", s.carve.use_projector);
   json.Add("decoded_pixels", s.stats.decoded_pixels);
+  json.Add("empty_scene_patterns", s.empty_scene_patterns).Add("background_pixels", s.stats.background_pixels);
   json.Add("octree_nodes", s.stats.nodes).Add("octree_leaves", s.stats.leaves);
   json.Add("carve_voxels", s.stats.unknown_voxels).Add("carve_volume_mm3", s.stats.unknown_volume_mm3);
   json.Add("memory_bytes", s.stats.memory_bytes);
@@ -73,6 +74,10 @@ std::string CarveScanOptions::Check() const {
   STRIA_CHECK_OPTION_GT(box_radius_mm, 0.0);
   STRIA_CHECK_OPTION_GT(box_height_mm, 0.0);
   STRIA_CHECK_OPTION_GT(sample_spacing_mm, 0.0);
+  if (use_empty_scene) {
+    const std::string violation = empty_scene.Check();
+    if (!violation.empty()) return "empty_scene: " + violation;
+  }
   return "";
 }
 
@@ -84,6 +89,12 @@ std::string CarveScanSummary::BriefReport() const {
                 stats.unknown_volume_mm3 / 1000, static_cast<long long>(stats.nodes));
   out << line;
   if (!views_without_points.empty()) out << "\n  " << views_without_points.size() << " views had no points";
+  if (empty_scene_patterns > 0) {
+    std::snprintf(line, sizeof(line),
+                  "\n  empty scene (%d frames): %lld background pixels carve their ray through the box",
+                  empty_scene_patterns, static_cast<long long>(stats.background_pixels));
+    out << line;
+  }
   if (has_truth) {
     std::snprintf(line, sizeof(line),
                   "\n  against truth: containment %.4f %% (%lld of %lld surface samples outside), IoU %.4f",
@@ -123,9 +134,30 @@ CarveScanSummary CarveScan(const std::string& path, const std::string& out_folde
   std::vector<CarveView> views;
   for (const TurntableView& view : scan.views) {
     (view.decoded_pixels > 0 ? summary.views : summary.views_without_points).push_back(view.view);
-    views.push_back({view.view, view.camera_from_turntable, view.depth});
+    views.push_back({view.view, view.camera_from_turntable, view.depth, cv::Mat()});
   }
 
+  if (options.use_empty_scene && !manifest.empty_scene.empty()) {
+    LogHeading("empty scene");
+    const Session session = Session::Open(session_folder.string());
+    const std::vector<cv::Mat> empty = session.ReadEmptyScene();
+    int white = -1, black = -1;
+    const int num_patterns = NumPatterns(manifest.patterns);
+    for (int i = 0; i < num_patterns; ++i) {
+      const std::string name = PatternName(manifest.patterns, i);
+      if (name == "white") white = i;
+      if (name == "black") black = i;
+    }
+    for (const cv::Mat& frame : empty) summary.empty_scene_patterns += frame.empty() ? 0 : 1;
+    Progress progress("Comparing views with the empty scene", static_cast<int64_t>(views.size()));
+    for (size_t k = 0; k < views.size(); ++k) {
+      const std::string where = session_folder.string() + " view " + std::to_string(views[k].view);
+      views[k].background =
+          EmptySceneBackground(session.ReadView(views[k].view), empty, white, black, options.empty_scene, where);
+      progress.Update(static_cast<int64_t>(k + 1));
+    }
+    progress.Finish();
+  }
   const CarveOctree octree = CarveWithOctree(rig, views, carve, &summary.stats);
   const std::vector<VoxelState> states = octree.ToDense();
   MakeDirectories(out_folder);

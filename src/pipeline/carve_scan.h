@@ -7,6 +7,7 @@
 #include <vector>
 
 #include "carve/carve.h"
+#include "carve/empty_scene.h"
 #include "carve/evaluate_model.h"
 #include "pipeline/reconstruct.h"
 
@@ -22,6 +23,10 @@ struct CarveScanOptions {
                                // there are reconstructed into it first.
   ReconstructOptions reconstruct;  // for views reconstructed here (its `view` is set per view)
   bool evaluate = true;            // against ground_truth/object.ply when the session has it
+  // When the session holds an empty-scene capture (docs/session-format.md `empty_scene`): every view's frames are
+  // compared with it and the pixels proven background carve their whole ray (carve/empty_scene.h).
+  bool use_empty_scene = true;
+  EmptySceneOptions empty_scene;
   double sample_spacing_mm = 0.5;  // spacing of the true surface samples for containment
 
   std::string Check() const;
@@ -35,6 +40,7 @@ struct CarveScanSummary {
   std::vector<int> views_without_points;
   CarveOptions carve;               // as used (box resolved)
   CarveStats stats;
+  int empty_scene_patterns = 0;     // frames of the empty-scene capture used (0: none)
   int64_t surface_triangles = 0;
   bool has_truth = false;
   CarveMetrics metrics;             // when has_truth

@@ -12,6 +12,7 @@
 #include <gmock/gmock.h>
 #include <gtest/gtest.h>
 
+#include "capture/session.h"
 #include "pattern/gray_code.h"
 #include "sim/sim_rig.h"
 #include "sim/turntable.h"
@@ -40,6 +41,7 @@ class CarveScanTest : public testing::Test {
     code.projector_height = rig.rig.projector.height;
     TurntableSimOptions turntable;
     turntable.views = 12;
+    turntable.empty_scene = "all";
     SimulateTurntableSession(rig, turntable, ToSpec(code), *folder_ + "/session");
   }
   static void TearDownTestSuite() {
@@ -73,6 +75,41 @@ TEST_F(CarveScanTest, BunnyCarveContainsTheTruth) {
   // The reconstruction folder, as a path, finds its session; the views are not reconstructed again.
   const CarveScanSummary again = CarveScan(session + "/reconstruction", *folder_ + "/carve2", Options());
   EXPECT_EQ(again.stats.unknown_voxels, summary.stats.unknown_voxels);
+}
+
+// The empty-scene capture (every pattern, the disc and the backdrop without the bunny): the views' pixels that
+// match it carve their whole ray. The carve still contains the truth and is tighter than without it. With only
+// the white frame of the empty scene the proof is weaker (an object surface as bright as the background passes):
+// measured and reported, not asserted to contain.
+TEST_F(CarveScanTest, EmptySceneCarvesBackgroundRays) {
+  const std::string session = *folder_ + "/session";
+  CarveScanOptions without = Options();
+  without.use_empty_scene = false;
+  const CarveScanSummary base = CarveScan(session, *folder_ + "/carve_no_empty", without);
+  const CarveScanSummary with = CarveScan(session, *folder_ + "/carve_empty_all", Options());
+  std::printf("without the empty scene: %s\nwith it (all frames): %s\n", base.BriefReport().c_str(),
+              with.BriefReport().c_str());
+  ASSERT_TRUE(with.has_truth);
+  EXPECT_EQ(base.empty_scene_patterns, 0);
+  EXPECT_GT(with.empty_scene_patterns, 2);
+  EXPECT_GT(with.stats.background_pixels, 0);
+  EXPECT_EQ(with.metrics.samples_outside, 0);
+  EXPECT_DOUBLE_EQ(with.metrics.containment, 1.0);
+  EXPECT_LE(with.stats.unknown_voxels, base.stats.unknown_voxels);
+  EXPECT_GE(with.metrics.iou, base.metrics.iou);
+
+  // The white frame alone: a copy of the session whose manifest keeps only the empty scene's pattern 0.
+  const std::string white_only = *folder_ + "/session_white";
+  std::filesystem::remove_all(white_only);
+  std::filesystem::copy(session, white_only, std::filesystem::copy_options::recursive);
+  SessionManifest manifest = ParseManifest(ReadFile(white_only + "/session.yaml"), "session.yaml");
+  manifest.empty_scene.resize(1);
+  ASSERT_EQ(manifest.empty_scene[0].pattern, 0);
+  WriteFileAtomic(white_only + "/session.yaml", ManifestToYaml(manifest));
+  const CarveScanSummary white = CarveScan(white_only, *folder_ + "/carve_empty_white", Options());
+  std::printf("with the white frame only: %s\n", white.BriefReport().c_str());
+  EXPECT_EQ(white.empty_scene_patterns, 1);
+  EXPECT_GE(white.stats.background_pixels, with.stats.background_pixels);
 }
 
 TEST_F(CarveScanTest, ViewWithoutPointsIsLeftOut) {

@@ -56,6 +56,11 @@ void WriteReport(const std::string& path, const FuseScanSummary& s, const FuseSc
     AddDistance(&json, "completeness_unobserved", s.metrics.completeness_unobserved);
     json.Add("chamfer_mm", s.metrics.chamfer_mm).Add("fscore", s.metrics.fscore);
     json.Add("fscore_observed", s.metrics.fscore_observed);
+    json.BeginObject("error_pictures");  // files in the output folder, by their stem
+    for (const std::string& picture : s.error_pictures) {
+      json.Add(fs::path(picture).stem().string(), fs::path(picture).filename().string());
+    }
+    json.EndObject();
     json.EndObject();
   }
   json.Add("seconds_total", s.seconds_total);
@@ -71,6 +76,9 @@ std::string FuseScanOptions::Check() const {
   STRIA_CHECK_OPTION_GT(box_radius_mm, 0.0);
   STRIA_CHECK_OPTION_GT(box_height_mm, 0.0);
   STRIA_CHECK_OPTION_GE(plate_clearance_mm, 0.0);
+  STRIA_CHECK_OPTION_GE(support_band_mm, 0.0);
+  violation = error_map.Check();
+  if (!violation.empty()) return violation;
   return evaluation.Check();
 }
 
@@ -91,6 +99,7 @@ std::string FuseScanSummary::BriefReport() const {
   std::snprintf(line, sizeof(line), "%.1f s; written to %s: mesh.ply mesh.stl mesh.obj cloud.ply cloud.pcd fuse.json "
                 "report.json", seconds_total, out_folder.c_str());
   out << line;
+  if (!error_pictures.empty()) out << " error.ply error_view0..3.png error_top.png";
   return out.str();
 }
 
@@ -144,7 +153,7 @@ FuseScanSummary FuseScan(const std::string& path, const std::string& out_folder,
       }
     }
     views.push_back(view);
-    carve_views.push_back({k, view.camera_from_turntable, depth});
+    carve_views.push_back({k, view.camera_from_turntable, depth, cv::Mat()});
     summary.views.push_back(k);
   }
 
@@ -155,6 +164,7 @@ FuseScanSummary FuseScan(const std::string& path, const std::string& out_folder,
   FuseOptions fuse = options.fuse;
   fuse.box_min = box_min;
   fuse.box_max = box_max;
+  if (manifest.turntable.has_plate) fuse.tsdf.support_band_mm = options.support_band_mm;
   CarveOctree octree;
   CarveContains contains;
   if (options.use_carve && !options.skip_carve) {
@@ -186,6 +196,12 @@ FuseScanSummary FuseScan(const std::string& path, const std::string& out_folder,
                         rig.camera, truth_views);
     summary.metrics = EvaluateModel(summary.fuse.mesh, truth, observed, options.evaluation);
     summary.has_truth = true;
+    if (options.error_pictures) {
+      // The turntable frame's z is the axis (the working box above stands on the plate).
+      const ErrorMap map = ComputeErrorMap(summary.fuse.mesh, truth, options.error_map);
+      summary.error_pictures = WriteErrorPictures((fs::path(out_folder) / "error").string(), summary.fuse.mesh, map,
+                                                  Eigen::Vector3d::UnitZ(), options.error_map);
+    }
   }
   summary.seconds_total = std::chrono::duration<double>(std::chrono::steady_clock::now() - start).count();
   WriteReport((fs::path(out_folder) / "report.json").string(), summary, options);

@@ -8,6 +8,7 @@
 #include <vector>
 
 #include "carve/carve.h"
+#include "carve/error_map.h"
 #include "carve/evaluate_model.h"
 #include "fuse/fuse.h"
 #include "pipeline/reconstruct.h"
@@ -21,6 +22,10 @@ struct FuseScanOptions {
   double box_radius_mm = 100;
   double box_height_mm = 200;
   double plate_clearance_mm = 0.5;  // the plate's own points stay out of the model
+  // With a plate (manifest plate_z_mm): the band above the box's bottom where the hole filling extrudes the
+  // object's cross-section down to the plate instead of filling the unseen space around it
+  // (TsdfOptions::support_band_mm; docs/fusion.md "Hole filling").
+  double support_band_mm = 5;
   bool use_carve = true;            // bound the hole filling by the carve
   bool skip_carve = false;          // same as !use_carve (the pipeline's skip_<stage> spelling)
   CarveOptions carve;               // its box is set to the working box
@@ -28,6 +33,10 @@ struct FuseScanOptions {
   ReconstructOptions reconstruct;   // for views reconstructed here
   bool evaluate = true;             // against ground_truth/object.ply when the session has it
   ModelEvaluationOptions evaluation;
+  // With truth: error.ply (the mesh coloured by each vertex's distance to the truth) and error_view<k>.png,
+  // error_top.png (carve/error_map.h).
+  bool error_pictures = true;
+  ErrorMapOptions error_map;
   std::string Check() const;
 };
 
@@ -39,12 +48,14 @@ struct FuseScanSummary {
   FuseResult fuse;
   bool has_truth = false;
   ModelMetrics metrics;
+  std::vector<std::string> error_pictures;  // paths written (empty without truth)
   double seconds_total = 0;
   std::string BriefReport() const;
 };
 
 // Fuses the session at `path` (a session folder, or a reconstruction folder inside one) into `out_folder`:
-// mesh.ply, mesh.stl, mesh.obj, cloud.ply, cloud.pcd, fuse.json and report.json (with the metrics against truth).
+// mesh.ply, mesh.stl, mesh.obj, cloud.ply, cloud.pcd, fuse.json and report.json (with the metrics against truth),
+// and with truth the error pictures (error.ply, error_view0..3.png, error_top.png).
 // Throws InputError for a session without a turntable axis, a view without points (naming it), an empty carve.
 FuseScanSummary FuseScan(const std::string& path, const std::string& out_folder, const FuseScanOptions& options = {});
 
