@@ -65,6 +65,7 @@ int RunSimulate(int argc, char** argv) {
   stripes.projector_width = options.rig.projector.width;
   stripes.projector_height = options.rig.projector.height;
   flags.AddInt("stripe-width", &stripes.stripe_width_px, "colour-stripes: stripe width, projector pixels");
+  flags.AddInt("stripe-spacing", &stripes.spacing_px, "colour-stripes: black gap between stripes, projector pixels");
   flags.AddInt("debruijn-k", &stripes.k, "colour-stripes: transitions per symbol (2..7)");
   flags.AddInt("debruijn-n", &stripes.n, "colour-stripes: de Bruijn order");
   flags.AddBool("colour-calibration-frames", &stripes.calibration_frames,
@@ -90,11 +91,25 @@ int RunSimulate(int argc, char** argv) {
   flags.AddString("turntable-axis", &axis_text, "turntable axis direction x,y,z in the camera frame (up: 0,-1,0)");
   flags.AddString("turntable-point", &axis_point_text,
                   "a point x,y,z (mm, camera frame) on the turntable axis; default 0,0,<distance>");
+  flags.AddString("empty-scene", &turntable.empty_scene,
+                  "turntable: also capture the scene without the object: none, white (one frame) or all");
+  double board_step_deg = 15;
+  flags.AddDouble("step-deg", &board_step_deg,
+                  "--scene board --views N: the board on the turntable, N views this far apart, centred on "
+                  "--first-deg (for stria calibrate-turntable)");
   BoardPoseOptions board_poses;
   std::string board_size = "9x7";
   flags.AddInt("poses", &board_poses.poses, "--scene board: number of random board poses (views)");
-  flags.AddString("board", &board_size, "--scene board: inner corners COLSxROWS");
+  flags.AddString("board", &board_size,
+                  "--scene board: chessboard inner corners COLSxROWS, or a ChArUco board "
+                  "charuco:SXxSY:SQUARE_MM:MARKER_MM:DICT (squares), e.g. charuco:10x8:20:15:DICT_4X4_50");
   flags.AddDouble("square", &options.scene.board_square_mm, "--scene board: square side, mm");
+  flags.AddInt("partial-poses", &board_poses.partial_poses,
+               "--scene board: of the --poses, this many (the last) leave part of the board out of the camera's "
+               "view (for ChArUco boards)");
+  double rig_scale = 1;
+  flags.AddDouble("rig-scale", &rig_scale,
+                  "scale the simulated rig's image sizes and focal lengths (0.5: a 640x512 camera), for quick runs");
   int seed = static_cast<int>(options.seed);
   flags.AddInt("seed", &seed, "noise seed");
   flags.AddBool("overwrite", &overwrite, "replace an existing session in --out");
@@ -105,12 +120,43 @@ int RunSimulate(int argc, char** argv) {
                     "Use --pattern gray or --pattern colour-stripes");
   }
   options.seed = static_cast<uint64_t>(seed);
+  if (rig_scale != 1) {
+    if (!(rig_scale > 0.05 && rig_scale <= 4)) {
+      ThrowInputError("stria simulate --rig-scale", std::to_string(rig_scale) + " is out of range",
+                      "Give a scale in (0.05, 4], e.g. 0.5");
+    }
+    options.rig = ScaledSimCalibration(rig_scale);
+    code.projector_width = options.rig.projector.width;
+    code.projector_height = options.rig.projector.height;
+    stripes.projector_width = options.rig.projector.width;
+    stripes.projector_height = options.rig.projector.height;
+  }
   if (columns_only) code.rows = false;
   LogHeading("simulate " + options.scene.name);
   if (options.scene.name == "board") {
-    const ChessboardSpec board = ParseBoardSize(board_size, options.scene.board_square_mm, "stria simulate --board");
+    const ChessboardSpec board = ParseBoard(board_size, options.scene.board_square_mm, "stria simulate --board");
     options.scene.board_cols = board.cols;
     options.scene.board_rows = board.rows;
+    options.scene.board_square_mm = board.square_mm;
+    if (board.kind == BoardKind::kCharuco) {
+      options.scene.board_marker_mm = board.marker_mm;
+      options.scene.board_dictionary = board.dictionary;
+    }
+    if (turntable.views > 1) {
+      options.scene.turntable_axis = ParseVectorFlag("turntable-axis", axis_text);
+      options.scene.turntable_point_mm = axis_point_text.empty()
+                                             ? Eigen::Vector3d(0, 0, options.scene.distance_mm)
+                                             : ParseVectorFlag("turntable-point", axis_point_text);
+      TurntableBoardSimOptions on_table;
+      on_table.views = turntable.views;
+      on_table.step_deg = board_step_deg;
+      on_table.first_deg = turntable.first_deg - board_step_deg * (turntable.views - 1) / 2;
+      SimulateTurntableBoardSession(options, on_table, ToSpec(code), out, overwrite);
+      STRIA_LOG(Info) << "session written to " << out << "; next: stria calibrate-turntable --session " << out
+                      << " --calibration " << out << "/ground_truth/calibration.yaml --board " << board_size
+                      << " --square " << options.scene.board_square_mm << " --out " << out << "/axis.yaml";
+      return 0;
+    }
     board_poses.seed = options.seed;
     const BoardTruth truth = RandomBoardPoses(options.rig, options.scene, board_poses);
     SimulateBoardSession(options, ToSpec(code), truth, out, overwrite);

@@ -17,6 +17,7 @@ bool WantsCalibrateWizard(int argc, char** argv);
 int RunRecord(int argc, char** argv);
 int RunDevices(int argc, char** argv);
 int RunCarve(int argc, char** argv);
+int RunCalibrateTurntable(int argc, char** argv);  // tools/cmd_calibrate_turntable.cc
 int RunFuse(int argc, char** argv);
 int RunScan(int argc, char** argv);
 

@@ -21,6 +21,8 @@ constexpr Command kCommands[] = {
     {"patterns", stria::RunPatterns, "write the projector's pattern images to a folder"},
     {"import", stria::RunImport, "make a session from another tool's captured images (no copying)"},
     {"calibrate", stria::RunCalibrate, "calibrate camera and projector from a session of chessboard poses"},
+    {"calibrate-turntable", stria::RunCalibrateTurntable,
+     "the turntable's axis from a chessboard on the turntable at several angles: axis.yaml"},
     {"calibration", stria::RunCalibration, "calibration files: import from OpenCV stereo calibrations"},
     {"record", stria::RunRecord, "scan at the station: show the patterns, capture in sync, write the session"},
     {"carve", stria::RunCarve, "carve a multi-view session: the volume its views prove empty, carve.ply"},

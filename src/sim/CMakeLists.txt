@@ -1,5 +1,5 @@
 stria_add_library(sim
-  SRCS board_session.cc bvh.cc ground_truth.cc scenes.cc sim_rig.cc turntable.cc
+  SRCS board_session.cc bvh.cc charuco_scene.cc ground_truth.cc scenes.cc sim_rig.cc turntable.cc
   PUBLIC_LINK_LIBS stria_capture stria_geometry stria_pattern stria_util opencv_core
   PRIVATE_LINK_LIBS opencv_imgproc opencv_imgcodecs yaml-cpp OpenMP::OpenMP_CXX)
 

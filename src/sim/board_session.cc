@@ -87,6 +87,11 @@ std::string BoardPoseOptions::Check() const {
   STRIA_CHECK_OPTION_GE(min_projector_cosine, 0.0);
   STRIA_CHECK_OPTION_LT(min_projector_cosine, 1.0);
   STRIA_CHECK_OPTION_GE(margin_px, 0.0);
+  STRIA_CHECK_OPTION_GE(partial_poses, 0);
+  STRIA_CHECK_OPTION_LE(partial_poses, poses);
+  STRIA_CHECK_OPTION_GT(partial_min_visible, 0.0);
+  STRIA_CHECK_OPTION_GE(partial_max_visible, partial_min_visible);
+  STRIA_CHECK_OPTION_LT(partial_max_visible, 1.0);
   return {};
 }
 
@@ -106,6 +111,10 @@ BoardTruth RandomBoardPoses(const RigCalibration& rig, const SimSceneOptions& sc
   truth.cols = scene.board_cols;
   truth.rows = scene.board_rows;
   truth.square_mm = scene.board_square_mm;
+  if (scene.board_marker_mm > 0) {
+    truth.marker_mm = scene.board_marker_mm;
+    truth.dictionary = scene.board_dictionary;
+  }
   truth.calibration = rig;
   const double s = scene.board_square_mm;
   const std::vector<Eigen::Vector3d> corners = BoardCorners(truth.cols, truth.rows, s);
@@ -116,14 +125,17 @@ BoardTruth RandomBoardPoses(const RigCalibration& rig, const SimSceneOptions& sc
   std::mt19937_64 rng(options.seed);
   std::uniform_real_distribution<double> unit(0.0, 1.0);
   for (int pose = 0; pose < options.poses; ++pose) {
+    const bool partial = pose >= options.poses - options.partial_poses;
     bool found = false;
     for (int attempt = 0; attempt < kMaxTriesPerPose && !found; ++attempt) {
       const double distance =
           options.min_distance_mm + unit(rng) * (options.max_distance_mm - options.min_distance_mm);
-      // The centre on a random camera ray through the middle of the image.
-      const double low = (1 - options.centre_fraction) / 2;
-      const Eigen::Vector2d pixel((low + options.centre_fraction * unit(rng)) * rig.camera.width,
-                                  (low + options.centre_fraction * unit(rng)) * rig.camera.height);
+      // The centre on a random camera ray through the middle of the image (a partial pose: the whole image and
+      // a little beyond).
+      const double fraction = partial ? 1.3 : options.centre_fraction;
+      const double low = (1 - fraction) / 2;
+      const Eigen::Vector2d pixel((low + fraction * unit(rng)) * rig.camera.width,
+                                  (low + fraction * unit(rng)) * rig.camera.height);
       Eigen::Vector3d ray;
       if (!rig.camera.Unproject(pixel, &ray)) continue;
       const Eigen::Vector3d centre = ray.normalized() * distance;
@@ -142,8 +154,20 @@ BoardTruth RandomBoardPoses(const RigCalibration& rig, const SimSceneOptions& sc
       const Eigen::Vector3d to_projector = (projector_centre - centre).normalized();
       if (normal_toward_camera.dot(to_projector) < options.min_projector_cosine) continue;
       if (normal_toward_camera.dot(-centre.normalized()) < 0.2) continue;
+      if (partial) {
+        int visible = 0;
+        bool lit = true;
+        for (const Eigen::Vector3d& corner : corners) {
+          const Eigen::Vector3d in_camera = camera_from_board * corner;
+          if (!InsideWithMargin(rig.camera, in_camera, options.margin_px)) continue;
+          ++visible;
+          lit = lit && InsideWithMargin(rig.projector, rig.projector_from_camera * in_camera, options.margin_px);
+        }
+        const double seen = static_cast<double>(visible) / static_cast<double>(corners.size());
+        if (!lit || seen < options.partial_min_visible || seen > options.partial_max_visible) continue;
+      }
       bool inside = true;
-      for (const Eigen::Vector3d& point : outline) {
+      for (const Eigen::Vector3d& point : partial ? std::vector<Eigen::Vector3d>() : outline) {
         const Eigen::Vector3d in_camera = camera_from_board * point;
         if (!InsideWithMargin(rig.camera, in_camera, options.margin_px) ||
             !InsideWithMargin(rig.projector, rig.projector_from_camera * in_camera, options.margin_px)) {
@@ -198,7 +222,7 @@ void SimulateBoardSession(const SimRigOptions& options, const PatternSequenceSpe
   manifest.ground_truth = kTruthFolder;
   manifest.calibration = std::string(kTruthFolder) + "/calibration.yaml";
   manifest.notes = "simulated calibration session: " + std::to_string(truth.cols) + "x" + std::to_string(truth.rows) +
-                   " board, " + std::to_string(truth.poses.size()) + " poses";
+                   (truth.marker_mm > 0 ? " ChArUco (" + truth.dictionary + ")" : "") + " board, " + std::to_string(truth.poses.size()) + " poses";
   SessionWriter writer(folder, manifest, overwrite);
   const std::string truth_folder = folder + "/" + kTruthFolder;
   MakeDirectories(truth_folder);
@@ -212,6 +236,8 @@ void SimulateBoardSession(const SimRigOptions& options, const PatternSequenceSpe
     pose_options.scene.board_cols = truth.cols;
     pose_options.scene.board_rows = truth.rows;
     pose_options.scene.board_square_mm = truth.square_mm;
+    pose_options.scene.board_marker_mm = truth.marker_mm;
+    if (truth.marker_mm > 0) pose_options.scene.board_dictionary = truth.dictionary;
     pose_options.scene.camera_from_board = truth.poses[view].camera_from_board;
     const SimRig rig(pose_options);
     for (int i = 0; i < num_patterns; ++i) {
@@ -232,6 +258,10 @@ void WriteBoardTruth(const std::string& path, const BoardTruth& truth) {
   out << YAML::Key << "cols" << YAML::Value << truth.cols;
   out << YAML::Key << "rows" << YAML::Value << truth.rows;
   out << YAML::Key << "square_mm" << YAML::Value << truth.square_mm;
+  if (truth.marker_mm > 0) {
+    out << YAML::Key << "marker_mm" << YAML::Value << truth.marker_mm;
+    out << YAML::Key << "dictionary" << YAML::Value << truth.dictionary;
+  }
   out << YAML::Key << "poses" << YAML::Value << YAML::BeginSeq;
   for (const BoardPoseTruth& pose : truth.poses) {
     out << YAML::BeginMap;
@@ -263,8 +293,12 @@ BoardTruth ReadBoardTruth(const std::string& path) {
     truth.cols = root["cols"].as<int>();
     truth.rows = root["rows"].as<int>();
     truth.square_mm = root["square_mm"].as<double>();
+    if (root["marker_mm"]) {
+      truth.marker_mm = root["marker_mm"].as<double>();
+      truth.dictionary = root["dictionary"].as<std::string>();
+    }
   } catch (const YAML::Exception& e) {
-    ThrowInputError(path, "missing or malformed cols, rows or square_mm", "Rewrite the file");
+    ThrowInputError(path, "missing or malformed cols, rows, square_mm, marker_mm or dictionary", "Rewrite the file");
   }
   const size_t num_corners = static_cast<size_t>(truth.cols) * truth.rows;
   for (const YAML::Node& node : root["poses"]) {

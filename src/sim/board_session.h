@@ -27,6 +27,13 @@ struct BoardPoseOptions {
   double max_roll_deg = 15;        // rotation of the board in its plane, uniform in [-max, max]
   double min_projector_cosine = 0.3;  // the board faces the projector at least this much (n . l)
   double margin_px = 8;            // the board's outline (margin included) stays this far inside both images
+  // The last `partial_poses` poses leave part of the board out of the camera's image: between partial_min_visible
+  // and partial_max_visible of the inner corners lie inside it (margin_px from its edge), and every one of those
+  // inside the projector's image too. A ChArUco board still gives the corners in view; a chessboard is lost.
+  // Their centre lies on a ray through the whole image (and a little beyond), not only its middle.
+  int partial_poses = 0;
+  double partial_min_visible = 0.4;
+  double partial_max_visible = 0.8;
   uint64_t seed = 7;
 
   std::string Check() const;
@@ -35,13 +42,16 @@ struct BoardPoseOptions {
 // The truth of one pose.
 struct BoardPoseTruth {
   Rigid3d camera_from_board;
-  std::vector<Eigen::Vector2d> camera_corners;     // inner corners, row by row (i fastest), camera pixels
+  std::vector<Eigen::Vector2d> camera_corners;     // inner corners, row by row (i fastest), camera pixels (a
+                                                   // partial pose's may lie outside the image)
   std::vector<Eigen::Vector2d> projector_corners;  // the same corners in projector pixels
 };
 
 struct BoardTruth {
   int cols = 0, rows = 0;  // inner corners per row, per column
   double square_mm = 0;
+  double marker_mm = 0;    // > 0: a ChArUco board (SimSceneOptions::board_marker_mm) with `dictionary`
+  std::string dictionary;
   std::vector<BoardPoseTruth> poses;
   RigCalibration calibration;
 };
@@ -60,7 +70,7 @@ BoardTruth RandomBoardPoses(const RigCalibration& rig, const SimSceneOptions& sc
 void SimulateBoardSession(const SimRigOptions& options, const PatternSequenceSpec& patterns, const BoardTruth& truth,
                           const std::string& folder, bool overwrite = false);
 
-// board.yaml: cols, rows, square_mm, poses: [{camera_from_board_R (9 numbers, row-major), camera_from_board_t,
+// board.yaml: cols, rows, square_mm, (ChArUco: marker_mm, dictionary), poses: [{camera_from_board_R (9 numbers, row-major), camera_from_board_t,
 // camera_corners, projector_corners (flat x y lists)}]. Read throws InputError naming the file and the key.
 void WriteBoardTruth(const std::string& path, const BoardTruth& truth);
 BoardTruth ReadBoardTruth(const std::string& path);

@@ -351,7 +351,8 @@ std::optional<SceneHit> Scene::Intersect(const Ray& ray, double t_min, double t_
     const std::optional<double> t = IntersectFace(face, ray, t_min, closest);
     if (!t) continue;
     closest = *t;
-    best = SceneHit{*t, ray.origin + *t * ray.direction, face.normal, face.surface_id, face.albedo};
+    const Eigen::Vector3d point = ray.origin + *t * ray.direction;
+    best = SceneHit{*t, point, face.normal, face.surface_id, face.albedo_at ? face.albedo_at(point) : face.albedo};
   }
   for (const SceneSphere& sphere : spheres) {
     const std::optional<double> t = IntersectSphere(sphere, ray, t_min, closest);
@@ -435,7 +436,11 @@ Scene BuildScene(const SimSceneOptions& options) {
   } else if (name == "box") {
     AddBox(options, &scene);
   } else if (name == "board") {
-    AddBoard(options, &scene);
+    if (options.board_marker_mm > 0) {
+      AddCharucoBoard(options, &scene);
+    } else {
+      AddBoard(options, &scene);
+    }
   } else if (name == "bunny" || name == "mesh") {
     AddMesh(options, &scene);
   } else {
@@ -444,6 +449,13 @@ Scene BuildScene(const SimSceneOptions& options) {
   const bool object = name == "sphere" || name == "box" || name == "bunny" || name == "mesh";
   if (name == "bar") AddBackdrop(options, &scene);  // an occluder needs something to occlude
   if (object && options.turntable) AddTurntable(options, &scene);
+  if (object && options.turntable && options.object_hidden) {  // keep only the disc (the last face)
+    const SceneFace disc = scene.faces.back();
+    scene.faces.assign(1, disc);
+    scene.spheres.clear();
+    scene.mesh = TriangleMesh();
+    scene.mesh_bvh = Bvh();
+  }
   if (object && options.backdrop) AddBackdrop(options, &scene);
   return scene;
 }

@@ -2,6 +2,7 @@
 // and triangle meshes, in the camera frame, in mm, with ray casting.
 #pragma once
 
+#include <functional>
 #include <optional>
 #include <string>
 #include <vector>
@@ -29,6 +30,9 @@ struct SceneFace {
   std::vector<double> edge_offsets;           // inside: edge_normals[i] . x >= edge_offsets[i]
   int surface_id = 0;
   double albedo = 1;
+  // When set, the albedo at a point of the face (camera frame, mm) instead of `albedo`: printed patterns drawn
+  // exactly (the ChArUco board's squares and marker cells). Must be safe to call from several threads.
+  std::function<double(const Eigen::Vector3d& point)> albedo_at;
 };
 
 struct SceneSphere {
@@ -75,6 +79,10 @@ class Scene {
 // Pattern 0 of `patterns`; throws InputError when the sequence's images are not the projector's size. The check
 // every session writer of the simulator makes before rendering.
 cv::Mat RenderFirstPattern(const PatternSequenceSpec& patterns, const LensModel& projector);
+
+// The ChArUco variant of the "board" scene (options.board_marker_mm > 0; sim/charuco_scene.cc): one face, its
+// squares and marker cells given by SceneFace::albedo_at.
+void AddCharucoBoard(const SimSceneOptions& options, Scene* scene);
 
 // Builds the scene `options` names (options must be valid). Throws InputError for a missing or bad mesh file.
 Scene BuildScene(const SimSceneOptions& options);

@@ -14,6 +14,7 @@
 
 #include "capture/session.h"
 #include "geometry/rigid3.h"
+#include "pattern/charuco_layout.h"
 #include "sim/scenes.h"
 #include "util/error.h"
 #include "util/logging.h"
@@ -304,6 +305,8 @@ std::string SimSceneOptions::Check() const {
     STRIA_CHECK_OPTION_GE(turntable_albedo, 0.0);
     STRIA_CHECK_OPTION_LE(turntable_albedo, 1.0);
   }
+  STRIA_CHECK_OPTION(!object_hidden || turntable, "object_hidden is set without turntable; only a turntable "
+                                                  "scene has a plate and backdrop to show without the object");
   if (name == "sphere" || name == "box") {
     STRIA_CHECK_OPTION_LT(size_mm, distance_mm);
   }
@@ -313,6 +316,13 @@ std::string SimSceneOptions::Check() const {
     STRIA_CHECK_OPTION_GT(board_square_mm, 0.0);
     STRIA_CHECK_OPTION_GE(board_black_albedo, 0.0);
     STRIA_CHECK_OPTION_LT(board_black_albedo, albedo);
+    STRIA_CHECK_OPTION_GE(board_marker_mm, 0.0);
+    STRIA_CHECK_OPTION_LT(board_marker_mm, board_square_mm);
+    STRIA_CHECK_OPTION(board_marker_mm == 0 || ArucoDictionaryId(board_dictionary) >= 0,
+                       "board_dictionary = " + board_dictionary + "; must be one of " + ArucoDictionaryNames());
+    STRIA_CHECK_OPTION(board_marker_mm == 0 ||
+                           CharucoMarkerCount(board_cols + 1, board_rows + 1) <= ArucoDictionarySize(board_dictionary),
+                       "board_dictionary = " + board_dictionary + " has too few markers for the board");
     STRIA_CHECK_OPTION_GT(camera_from_board.translation.z(), 0.0);
   }
   if (name == "step") {

@@ -43,7 +43,8 @@ class Scene;  // sim/scenes.h
 //           origin at the top-left inner corner, x along a row of inner corners, y down the board, z into it
 //           (the printed side faces -z); inner corner (i, j) is at (i s, j s, 0). White squares and the margin
 //           have `albedo`, black squares board_black_albedo (raised 1e-4 mm toward the camera, see scenes.cc); the
-//           whole board is surface 1.
+//           whole board is surface 1. With board_marker_mm > 0 it is a ChArUco board (same squares and frame;
+//           an ArUco marker in every white square, its cells drawn exactly by a cell-grid albedo on the face).
 // Objects (sphere, box, bunny, mesh) stand before a fronto-parallel backdrop when `backdrop` is set. Surface ids
 // number the faces (every planar face its own id), spheres and the mesh from 1 in the order above; the backdrop
 // comes last.
@@ -79,6 +80,10 @@ struct SimSceneOptions {
   int board_rows = 7;
   double board_square_mm = 20;
   double board_black_albedo = 0.05;
+  // > 0: a ChArUco board (pattern/charuco_layout.h: OpenCV 4.6's layout, markers of board_dictionary of this side
+  // in mm centred in the white squares, black cells board_black_albedo); 0: a plain chessboard.
+  double board_marker_mm = 0;
+  std::string board_dictionary = "DICT_5X5_100";
   Rigid3d camera_from_board = Rigid3d(Eigen::Matrix3d::Identity(), Eigen::Vector3d(-80, -60, 500));
   // Turntable (multi-view sessions, sim/turntable.h): objects only (sphere, box, bunny, mesh). The object (not the
   // backdrop) is turned by turntable_deg, right-handed about the axis through turntable_point_mm along
@@ -90,6 +95,9 @@ struct SimSceneOptions {
   Eigen::Vector3d turntable_point_mm = Eigen::Vector3d(0, 0, 500);  // (0, 0, distance_mm) turns it in place
   Eigen::Vector3d turntable_axis = Eigen::Vector3d(0, -1, 0);        // non-zero; default: up in the image
   double turntable_albedo = 0.5;                                     // the disc's reflectance, [0, 1]
+  // Turntable scenes only: leave the object out, keeping the disc (sized and placed for the object) and the
+  // backdrop: the empty-scene capture of a turntable session (docs/carving.md).
+  bool object_hidden = false;
 
   std::string Check() const;
 };
