@@ -7,6 +7,7 @@
 #include <yaml-cpp/yaml.h>
 
 #include "capture/session.h"
+#include "sim/scenes.h"
 #include "util/error.h"
 #include "util/file_util.h"
 #include "util/logging.h"
@@ -202,25 +203,9 @@ BoardTruth RandomBoardPoses(const RigCalibration& rig, const SimSceneOptions& sc
 void SimulateBoardSession(const SimRigOptions& options, const PatternSequenceSpec& patterns, const BoardTruth& truth,
                           const std::string& folder, bool overwrite) {
   const int num_patterns = NumPatterns(patterns);
-  const LensModel& camera = options.rig.camera;
-  const LensModel& projector = options.rig.projector;
-  std::vector<cv::Mat> images;
-  for (int i = 0; i < num_patterns; ++i) images.push_back(RenderPattern(patterns, i));
-  if (images[0].cols != projector.width || images[0].rows != projector.height) {
-    ThrowInputError("pattern sequence '" + patterns.family + "'", "its images are not the projector's size",
-                    "Give the patterns the projector's size");
-  }
-  SessionManifest manifest;
-  manifest.camera.id = "sim";
-  manifest.camera.width = camera.width;
-  manifest.camera.height = camera.height;
-  manifest.camera.bit_depth = options.photometry.bit_depth;
-  manifest.projector.id = "sim";
-  manifest.projector.width = projector.width;
-  manifest.projector.height = projector.height;
-  manifest.patterns = patterns;
-  manifest.ground_truth = kTruthFolder;
-  manifest.calibration = std::string(kTruthFolder) + "/calibration.yaml";
+  std::vector<cv::Mat> images = {RenderFirstPattern(patterns, options.rig.projector)};
+  for (int i = 1; i < num_patterns; ++i) images.push_back(RenderPattern(patterns, i));
+  SessionManifest manifest = SimSessionManifest(options, patterns, 1);
   manifest.notes = "simulated calibration session: " + std::to_string(truth.cols) + "x" + std::to_string(truth.rows) +
                    (truth.marker_mm > 0 ? " ChArUco (" + truth.dictionary + ")" : "") + " board, " + std::to_string(truth.poses.size()) + " poses";
   SessionWriter writer(folder, manifest, overwrite);

@@ -16,6 +16,8 @@
 
 namespace stria {
 
+struct SessionManifest;  // capture/session.h
+
 inline constexpr double kPlateSizePerDistance = 2.0;  // plane and step plates: side 2 D
 inline constexpr double kDefaultStepWidthMm = 40;
 inline constexpr int kNumSteps = 4;
@@ -79,6 +81,11 @@ class Scene {
 // Pattern 0 of `patterns`; throws InputError when the sequence's images are not the projector's size. The check
 // every session writer of the simulator makes before rendering.
 cv::Mat RenderFirstPattern(const PatternSequenceSpec& patterns, const LensModel& projector);
+
+// The manifest every session writer of the simulator starts from: the rig's camera (the photometry's bit depth,
+// `channels`) and projector, both with id "sim", `patterns`, and the ground-truth folder with its calibration file.
+// The writer adds its notes and keys of its own.
+SessionManifest SimSessionManifest(const SimRigOptions& options, const PatternSequenceSpec& patterns, int channels);
 
 // The ChArUco variant of the "board" scene (options.board_marker_mm > 0; sim/charuco_scene.cc): one face, its
 // squares and marker cells given by SceneFace::albedo_at.

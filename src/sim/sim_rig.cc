@@ -721,26 +721,30 @@ cv::Mat RenderFirstPattern(const PatternSequenceSpec& patterns, const LensModel&
   return first;
 }
 
+SessionManifest SimSessionManifest(const SimRigOptions& options, const PatternSequenceSpec& patterns, int channels) {
+  SessionManifest manifest;
+  manifest.camera.id = kDeviceId;
+  manifest.camera.width = options.rig.camera.width;
+  manifest.camera.height = options.rig.camera.height;
+  manifest.camera.bit_depth = options.photometry.bit_depth;
+  manifest.camera.channels = channels;
+  manifest.projector.id = kDeviceId;
+  manifest.projector.width = options.rig.projector.width;
+  manifest.projector.height = options.rig.projector.height;
+  manifest.patterns = patterns;
+  manifest.ground_truth = kTruthFolder;
+  manifest.calibration = std::string(kTruthFolder) + "/calibration.yaml";
+  return manifest;
+}
+
 void SimulateSession(const SimRigOptions& options, const PatternSequenceSpec& patterns, const std::string& folder,
                      bool overwrite) {
   const int num_patterns = NumPatterns(patterns);
   const SimRig rig(options);
-  const LensModel& camera = options.rig.camera;
-  const LensModel& projector = options.rig.projector;
-  const cv::Mat first = RenderFirstPattern(patterns, projector);
+  const cv::Mat first = RenderFirstPattern(patterns, options.rig.projector);
 
-  SessionManifest manifest;
-  manifest.camera.id = kDeviceId;
-  manifest.camera.width = camera.width;
-  manifest.camera.height = camera.height;
-  manifest.camera.bit_depth = options.photometry.bit_depth;
-  manifest.camera.channels = first.channels() == 3 ? 3 : 1;  // colour patterns give an RGB camera
-  manifest.projector.id = kDeviceId;
-  manifest.projector.width = projector.width;
-  manifest.projector.height = projector.height;
-  manifest.patterns = patterns;
-  manifest.ground_truth = kTruthFolder;
-  manifest.calibration = std::string(kTruthFolder) + "/calibration.yaml";
+  // Colour patterns give an RGB camera.
+  SessionManifest manifest = SimSessionManifest(options, patterns, first.channels() == 3 ? 3 : 1);
   manifest.notes = "simulated scene '" + options.scene.name + "'";
   SessionWriter writer(folder, manifest, overwrite);
 

@@ -65,23 +65,10 @@ void SimulateTurntableSession(const SimRigOptions& options, const TurntableSimOp
   view_options.scene.turntable = true;
   ThrowIfInvalid(view_options, "SimRigOptions");
   const int num_patterns = NumPatterns(patterns);
-  const LensModel& camera = options.rig.camera;
-  const LensModel& projector = options.rig.projector;
-  const cv::Mat first = RenderFirstPattern(patterns, projector);
+  const cv::Mat first = RenderFirstPattern(patterns, options.rig.projector);
   const TurntableAxis axis = SceneTurntableAxis(options.scene);
 
-  SessionManifest manifest;
-  manifest.camera.id = "sim";
-  manifest.camera.width = camera.width;
-  manifest.camera.height = camera.height;
-  manifest.camera.bit_depth = options.photometry.bit_depth;
-  manifest.camera.channels = 1;
-  manifest.projector.id = "sim";
-  manifest.projector.width = projector.width;
-  manifest.projector.height = projector.height;
-  manifest.patterns = patterns;
-  manifest.ground_truth = "ground_truth";
-  manifest.calibration = "ground_truth/calibration.yaml";
+  SessionManifest manifest = SimSessionManifest(options, patterns, 1);
   manifest.turntable.known = true;
   for (int i = 0; i < 3; ++i) {
     manifest.turntable.point_mm[i] = axis.point_mm[i];
@@ -155,25 +142,12 @@ void SimulateTurntableBoardSession(const SimRigOptions& options, const Turntable
   view_options.scene.turntable = false;
   ThrowIfInvalid(view_options, "SimRigOptions");
   const int num_patterns = NumPatterns(patterns);
-  const LensModel& camera = options.rig.camera;
-  const LensModel& projector = options.rig.projector;
-  const cv::Mat first = RenderFirstPattern(patterns, projector);
+  const cv::Mat first = RenderFirstPattern(patterns, options.rig.projector);
   const TurntableAxis axis = SceneTurntableAxis(options.scene);
   const Rigid3d turntable_from_board =
       board.standing_default ? StandingBoard(options.scene, 20) : board.turntable_from_board;
 
-  SessionManifest manifest;
-  manifest.camera.id = "sim";
-  manifest.camera.width = camera.width;
-  manifest.camera.height = camera.height;
-  manifest.camera.bit_depth = options.photometry.bit_depth;
-  manifest.camera.channels = 1;
-  manifest.projector.id = "sim";
-  manifest.projector.width = projector.width;
-  manifest.projector.height = projector.height;
-  manifest.patterns = patterns;
-  manifest.ground_truth = "ground_truth";
-  manifest.calibration = "ground_truth/calibration.yaml";
+  SessionManifest manifest = SimSessionManifest(options, patterns, 1);
   manifest.notes = "simulated board on a turntable, " + std::to_string(board.views) + " views";
   SessionWriter writer(folder, manifest, overwrite);
   const std::string truth_folder = folder + "/ground_truth";
