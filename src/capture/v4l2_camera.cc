@@ -304,15 +304,7 @@ V4l2Camera::V4l2Camera(V4l2CameraOptions options, V4l2Io* io, Clock* clock) : op
   if (clock == nullptr) owned_clock_ = std::make_unique<MonotonicClock>();
   io_ = io != nullptr ? io : owned_io_.get();
   clock_ = clock != nullptr ? clock : owned_clock_.get();
-  fd_ = io_->Open(options_.device, O_RDWR | O_NONBLOCK | O_CLOEXEC);
-  if (fd_ < 0) {
-    const int error = -fd_;
-    fd_ = -1;
-    std::string remedy = "Check the path with `stria devices`";
-    if (error == EACCES) remedy = "Add the user to the 'video' group (then log in again), or fix the udev rule";
-    if (error == EBUSY) remedy = "Another program uses the camera; close it";
-    ThrowInputError(options_.device, "cannot open the camera: " + ErrnoName(error), remedy);
-  }
+  fd_ = OpenV4l2Node(*io_, options_.device, "camera", "Check the path with `stria devices`");
   cancel_fd_ = io_->EventFd();
   STRIA_CHECK_GE(cancel_fd_, 0) << ErrnoName(cancel_fd_);
   try {

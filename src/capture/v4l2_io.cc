@@ -15,6 +15,8 @@
 #include <sstream>
 #include <system_error>
 
+#include "util/error.h"
+
 namespace stria {
 
 int SystemV4l2Io::Open(const std::string& path, int flags) {
@@ -100,6 +102,16 @@ uint32_t StringToFourcc(const std::string& text) {
     fourcc |= static_cast<uint32_t>(static_cast<unsigned char>(c)) << (8 * i);
   }
   return fourcc;
+}
+
+int OpenV4l2Node(V4l2Io& io, const std::string& device, const std::string& noun, const std::string& check_remedy) {
+  const int fd = io.Open(device, O_RDWR | O_NONBLOCK | O_CLOEXEC);
+  if (fd >= 0) return fd;
+  const int error = -fd;
+  std::string remedy = check_remedy;
+  if (error == EACCES) remedy = "Add the user to the 'video' group (then log in again), or fix the udev rule";
+  if (error == EBUSY) remedy = "Another program uses the " + noun + "; close it";
+  ThrowInputError(device, "cannot open the " + noun + ": " + ErrnoName(error), remedy);
 }
 
 std::string ErrnoName(int error) {

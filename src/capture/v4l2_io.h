@@ -65,4 +65,9 @@ uint32_t StringToFourcc(const std::string& text);
 // The name of an errno value with its text: "ENODEV (No such device)".
 std::string ErrnoName(int error);
 
+// Opens the node `device` (O_RDWR | O_NONBLOCK | O_CLOEXEC) and returns its fd. On failure throws InputError
+// "<device>: cannot open the <noun>: <errno>. <remedy>", the remedy for EACCES (the video group) and EBUSY
+// (another program uses the <noun>) or else `check_remedy`.
+int OpenV4l2Node(V4l2Io& io, const std::string& device, const std::string& noun, const std::string& check_remedy);
+
 }  // namespace stria

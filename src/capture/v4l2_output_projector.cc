@@ -51,15 +51,8 @@ V4l2OutputProjector::V4l2OutputProjector(V4l2OutputProjectorOptions options, V4l
   if (clock == nullptr) owned_clock_ = std::make_unique<MonotonicClock>();
   io_ = io != nullptr ? io : owned_io_.get();
   clock_ = clock != nullptr ? clock : owned_clock_.get();
-  fd_ = io_->Open(options_.device, O_RDWR | O_NONBLOCK | O_CLOEXEC);
-  if (fd_ < 0) {
-    const int error = -fd_;
-    fd_ = -1;
-    std::string remedy = "Check the path with `stria devices` (output nodes are listed as not capture nodes)";
-    if (error == EACCES) remedy = "Add the user to the 'video' group (then log in again), or fix the udev rule";
-    if (error == EBUSY) remedy = "Another program uses the output; close it";
-    ThrowInputError(options_.device, "cannot open the video output: " + ErrnoName(error), remedy);
-  }
+  fd_ = OpenV4l2Node(*io_, options_.device, "video output",
+                     "Check the path with `stria devices` (output nodes are listed as not capture nodes)");
   stop_fd_ = io_->EventFd();
   STRIA_CHECK_GE(stop_fd_, 0) << ErrnoName(stop_fd_);
   try {
