@@ -42,6 +42,20 @@ FakeHidResponse Dlpc350Model::Handle(const dlpc350::ParsedRequest& request) {
         return {false, {static_cast<uint8_t>(running ? 2 : 0)}};
       case Command::kLedCurrent:
         return {false, {led_current[0], led_current[1], led_current[2]}};
+      case Command::kPatternExposurePeriod: {
+        std::vector<uint8_t> data;
+        for (const uint32_t value : {exposure_us, period_us}) {
+          for (int shift = 0; shift < 32; shift += 8) data.push_back(static_cast<uint8_t>(value >> shift));
+        }
+        return {false, data};
+      }
+      case Command::kPatternConfig:
+        if (num_lut_entries == 0) return {false, {0, 0, 0, 0}};
+        return {false,
+                {static_cast<uint8_t>(num_lut_entries - 1), static_cast<uint8_t>(repeat ? 1 : 0),
+                 static_cast<uint8_t>(patterns_per_trig_out2 - 1), static_cast<uint8_t>(num_images - 1)}};
+      case Command::kNumImagesInFlash:
+        return {false, {static_cast<uint8_t>(flash_images)}};
       default:
         return Refuse();
     }

@@ -6,6 +6,8 @@
 //  - LUT_VALID (write) checks exposure/period and the LUT's pattern numbers and stays busy (bit 7) for
 //    `busy_polls` status reads;
 //  - PAT_START_STOP start is refused unless the display is in pattern mode and the last validation passed;
+//  - reads of LED_CURRENT, DISP_MODE, PAT_START_STOP, PAT_EXPO_PRD, PAT_CONFIG (the parameters as written) and
+//    NUM_IMAGE_IN_FLASH (`flash_images`) answer with the state;
 //  - commands it does not know are refused.
 #pragma once
 
@@ -37,6 +39,7 @@ class Dlpc350Model {
   int num_images = 0;
   std::vector<uint32_t> pattern_lut = std::vector<uint32_t>(128, 0);
   std::vector<uint8_t> image_lut = std::vector<uint8_t>(64, 0);
+  int flash_images = 64;  // 24-bit images stored in the flash (NUM_IMAGE_IN_FLASH), 0–255
   uint8_t led_current[3] = {0, 0, 0};
   uint8_t led_enable = 0;
   uint8_t trig_out1[3] = {0, 0, 0};

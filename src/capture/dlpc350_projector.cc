@@ -77,6 +77,21 @@ void Dlpc350Projector::Load(const std::vector<cv::Mat>& patterns) {
   }
 
   Stop();
+  if (!video) {
+    // The images must already be in the flash (Stria does not write it): check that the flash holds them.
+    const std::vector<uint8_t> count = client_.Read(NumImagesInFlashRequest());
+    if (count.empty()) ThrowInputError(client_.name(), "empty reply to NUM_IMAGE_IN_FLASH", "Power-cycle it");
+    const int in_flash = count[0];
+    if (options_.first_flash_image + num_images > in_flash) {
+      ThrowInputError(client_.name(),
+                      "the sequence needs flash images " + std::to_string(options_.first_flash_image) + "-" +
+                          std::to_string(options_.first_flash_image + num_images - 1) + " (" + std::to_string(n) +
+                          " patterns in " + std::to_string(num_images) + " 24-bit images), but the flash holds " +
+                          std::to_string(in_flash) + " images",
+                      "Store the sequence's packed images in the flash with TI's LightCrafter 4500 GUI, set "
+                      "projector.first_flash_image to where they are, or use source: video_port");
+    }
+  }
   client_.Write(DisplayModeRequest(DisplayMode::kPattern));
   client_.Write(PatternSourceRequest(options_.source));
   client_.Write(PatternConfigRequest(n, options_.repeat, n, num_images));
@@ -100,8 +115,41 @@ void Dlpc350Projector::Load(const std::vector<cv::Mat>& patterns) {
     client_.Write(MailboxControlRequest(Mailbox::kClose));
   }
   Validate();
+  ReadBack(n, num_images);
   lut_ = std::move(lut);
   packed_ = PackBinaryPatterns(patterns);
+}
+
+void Dlpc350Projector::ReadBack(int num_patterns, int num_images) {
+  using namespace dlpc350;
+  PatternConfig config;
+  if (!ParsePatternConfig(client_.Read(PatternConfigReadRequest()), &config)) {
+    ThrowInputError(client_.name(), "short reply to the PAT_CONFIG read", "Power-cycle it");
+  }
+  if (config.num_lut_entries != num_patterns || config.num_images != num_images || config.repeat != options_.repeat) {
+    ThrowInputError(client_.name(),
+                    "the controller holds a sequence of " + std::to_string(config.num_lut_entries) + " patterns in " +
+                        std::to_string(config.num_images) + " images" + (config.repeat ? " (repeating)" : "") +
+                        " after Stria programmed " + std::to_string(num_patterns) + " in " +
+                        std::to_string(num_images) + (options_.repeat ? " (repeating)" : ""),
+                    "Power-cycle the projector and load again");
+  }
+  ExposurePeriod timing;
+  if (!ParseExposurePeriod(client_.Read(ExposurePeriodReadRequest()), &timing)) {
+    ThrowInputError(client_.name(), "short reply to the PAT_EXPO_PRD read", "Power-cycle it");
+  }
+  if (!ExposurePeriodProblem(timing.exposure_us, timing.period_us).empty() || timing.period_us == 0) {
+    ThrowInputError(client_.name(),
+                    "the controller reports exposure " + std::to_string(timing.exposure_us) + " us and period " +
+                        std::to_string(timing.period_us) + " us, which it cannot play",
+                    "Power-cycle the projector and load again");
+  }
+  if (timing.exposure_us != options_.exposure_us || timing.period_us != options_.period_us) {
+    STRIA_LOG(Warning) << client_.name() << ": asked for exposure " << options_.exposure_us << " us and period "
+                       << options_.period_us << " us, the controller holds " << timing.exposure_us << " us and "
+                       << timing.period_us << " us; the show times use the controller's";
+  }
+  timing_ = timing;
 }
 
 void Dlpc350Projector::Validate() {
@@ -137,7 +185,7 @@ ShowResult Dlpc350Projector::Show(int index) {
     client_.Write(dlpc350::StartStopRequest(dlpc350::StartStop::kStart));
     started_ns_ = clock_->NowNs();
   }
-  result.shown_at_ns = started_ns_ + int64_t{index} * options_.period_us * 1000;
+  result.shown_at_ns = started_ns_ + int64_t{index} * int64_t{timing_.period_us} * 1000;
   return result;
 }
 

@@ -10,6 +10,11 @@
 // trigger mode, TRIG_OUT1/2, LED currents and enables, pattern LUT and image LUT through the mailbox, then
 // validation, polled until the controller is no longer busy (errors are an InputError, warnings are logged).
 //
+// After validation Load() reads back PAT_CONFIG (it must hold the sequence programmed) and PAT_EXPO_PRD: the
+// exposure and period the controller took are the ones the show times use (a difference is logged). With
+// `source: flash` Load() first reads NUM_IMAGE_IN_FLASH and refuses (InputError naming the images needed and
+// held) a sequence whose images lie beyond what the flash holds.
+//
 // Show(0) (re)starts the sequence and returns the time of the start ACK (so does the first Show after Load,
 // whatever its index); a later Show(k > 0) does not talk to the device: the controller's timer shows pattern k at
 // start + k × period, which is what it returns. With a
@@ -70,9 +75,12 @@ class Dlpc350Projector final : public Projector {
   const std::vector<dlpc350::PatternLutEntry>& Lut() const { return lut_; }
   // The last validation status read.
   dlpc350::ValidationStatus LastValidation() const { return validation_; }
+  // The exposure and period per pattern the controller reported after Load() (µs; zeros before).
+  dlpc350::ExposurePeriod Timing() const { return timing_; }
 
  private:
   void Validate();
+  void ReadBack(int num_patterns, int num_images);  // PAT_CONFIG and PAT_EXPO_PRD read back into timing_
 
   Dlpc350Client client_;
   Clock* clock_;
@@ -80,6 +88,7 @@ class Dlpc350Projector final : public Projector {
   std::vector<dlpc350::PatternLutEntry> lut_;
   std::vector<cv::Mat> packed_;
   dlpc350::ValidationStatus validation_;
+  dlpc350::ExposurePeriod timing_;
   int64_t started_ns_ = -1;
 };
 

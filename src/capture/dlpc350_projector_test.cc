@@ -172,6 +172,105 @@ TEST(Dlpc350Projector, FailedValidationReportsTheStatusBits) {
   EXPECT_EQ(projector.NumLoaded(), 0);
 }
 
+// The show times follow the period the controller reports back, not the one asked for: a device that holds
+// 20000 us (a firmware that adjusted the request) makes pattern 5 start 5 x 20 ms after the start.
+TEST(Dlpc350Projector, ShowTimesUseThePeriodReadBack) {
+  Dlpc350Model model;
+  FakeHidTransport transport([&model](const dlpc350::ParsedRequest& r) {
+    FakeHidResponse response = model.Handle(r);
+    if (r.read && r.command == static_cast<uint16_t>(dlpc350::Command::kPatternExposurePeriod)) {
+      response.data = {0x20, 0x4E, 0, 0, 0x20, 0x4E, 0, 0};  // 20000 us = 0x4E20, both
+    }
+    return response;
+  });
+  VirtualClock clock;
+  Dlpc350Projector projector(&transport, &clock, Rig::Small());
+  projector.Load(GrayPatterns(64, 32, false));
+  EXPECT_EQ(model.period_us, 16667u);  // what was written
+  EXPECT_EQ(projector.Timing().exposure_us, 20000u);
+  EXPECT_EQ(projector.Timing().period_us, 20000u);
+  const int64_t t0 = clock.NowNs();
+  EXPECT_EQ(projector.Show(0).shown_at_ns, t0);
+  EXPECT_EQ(projector.Show(5).shown_at_ns, t0 + 5 * int64_t{20000} * 1000);
+
+  // Timing the controller could not play (exposure neither the period nor 230 us shorter) is refused.
+  Dlpc350Model model2;
+  FakeHidTransport transport2([&model2](const dlpc350::ParsedRequest& r) {
+    FakeHidResponse response = model2.Handle(r);
+    if (r.read && r.command == static_cast<uint16_t>(dlpc350::Command::kPatternExposurePeriod)) {
+      response.data = {0xD8, 0x40, 0, 0, 0x1B, 0x41, 0, 0};  // 16600 and 16667 us
+    }
+    return response;
+  });
+  Dlpc350Projector refused(&transport2, &clock, Rig::Small());
+  EXPECT_EQ(InputErrorText([&] { refused.Load(GrayPatterns(64, 32, false)); }),
+            "fake usb 0451:6401: the controller reports exposure 16600 us and period 16667 us, which it cannot play. "
+            "Power-cycle the projector and load again");
+
+  // The model answers with what it was given: Timing() is the request.
+  Rig rig;
+  rig.projector->Load(GrayPatterns(64, 32, false));
+  EXPECT_EQ(rig.projector->Timing().exposure_us, 16667u);
+  EXPECT_EQ(rig.projector->Timing().period_us, 16667u);
+  // Load read PAT_CONFIG and PAT_EXPO_PRD back after the validation.
+  int config_reads = 0, timing_reads = 0;
+  for (const dlpc350::ParsedRequest& r : rig.transport.requests()) {
+    if (!r.read) continue;
+    config_reads += r.command == static_cast<uint16_t>(dlpc350::Command::kPatternConfig);
+    timing_reads += r.command == static_cast<uint16_t>(dlpc350::Command::kPatternExposurePeriod);
+  }
+  EXPECT_EQ(config_reads, 1);
+  EXPECT_EQ(timing_reads, 1);
+}
+
+TEST(Dlpc350Projector, AConfigTheControllerDidNotTakeIsRefused) {
+  Dlpc350Model model;
+  FakeHidTransport transport([&model](const dlpc350::ParsedRequest& r) {
+    FakeHidResponse response = model.Handle(r);
+    if (r.read && r.command == static_cast<uint16_t>(dlpc350::Command::kPatternConfig)) response.data = {0, 0, 0, 0};
+    return response;
+  });
+  VirtualClock clock;
+  Dlpc350Projector projector(&transport, &clock, Rig::Small());
+  EXPECT_EQ(InputErrorText([&] { projector.Load(GrayPatterns(64, 32, false)); }),
+            "fake usb 0451:6401: the controller holds a sequence of 1 patterns in 1 images after Stria programmed 14 "
+            "in 1. Power-cycle the projector and load again");
+}
+
+// source: flash needs the packed images in the flash: 38 patterns are 2 images, so a flash with 2 images takes
+// them at index 0 and refuses them at index 1.
+TEST(Dlpc350Projector, FlashImagesMustBeInTheFlash) {
+  std::vector<cv::Mat> patterns = GrayPatterns(64, 32, true);  // 24
+  for (const cv::Mat& p : GrayPatterns(64, 32, false)) patterns.push_back(p);  // + 14
+  ASSERT_EQ(patterns.size(), 38u);
+  Rig fits;
+  fits.model.flash_images = 2;
+  fits.projector->Load(patterns);
+  EXPECT_EQ(fits.model.image_lut[0], 0);
+  EXPECT_EQ(fits.model.image_lut[1], 1);
+
+  Dlpc350ProjectorOptions options = Rig::Small();
+  options.first_flash_image = 1;
+  Rig beyond(options);
+  beyond.model.flash_images = 2;
+  EXPECT_EQ(InputErrorText([&] { beyond.projector->Load(patterns); }),
+            "fake usb 0451:6401: the sequence needs flash images 1-2 (" + std::to_string(patterns.size()) +
+                " patterns in 2 24-bit images), but the flash holds 2 images. Store the sequence's packed images in "
+                "the flash with TI's LightCrafter 4500 GUI, set projector.first_flash_image to where they are, or "
+                "use source: video_port");
+  EXPECT_EQ(beyond.model.validations, 0);  // refused before anything was programmed
+
+  // The video port needs no flash: no NUM_IMAGE_IN_FLASH read.
+  options.source = dlpc350::PatternSource::kVideoPort;
+  options.first_flash_image = 0;
+  Rig video(options);
+  video.model.flash_images = 0;
+  video.projector->Load(GrayPatterns(64, 32, false));
+  for (const dlpc350::ParsedRequest& r : video.transport.requests()) {
+    EXPECT_NE(r.command, static_cast<uint16_t>(dlpc350::Command::kNumImagesInFlash));
+  }
+}
+
 TEST(Dlpc350Projector, UnplugDuringShow) {
   Rig rig;
   rig.projector->Load(GrayPatterns(64, 32, false));

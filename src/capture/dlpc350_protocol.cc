@@ -62,6 +62,7 @@ std::string CommandName(uint16_t command) {
       {Command::kMailboxAddress, "MBOX_ADDRESS"},
       {Command::kMailboxControl, "MBOX_CONTROL"},
       {Command::kMailboxData, "MBOX_DATA"},
+      {Command::kNumImagesInFlash, "NUM_IMAGE_IN_FLASH"},
   };
   char hex[8];
   std::snprintf(hex, sizeof(hex), "0x%04X", static_cast<unsigned>(command));
@@ -190,6 +191,30 @@ Request TrigOut2Request(bool invert, uint8_t rising_delay) {
 Request StatusRequest(Command which) {
   STRIA_CHECK(which == Command::kStatusHardware || which == Command::kStatusSystem || which == Command::kStatusMain);
   return Read(which);
+}
+
+Request ExposurePeriodReadRequest() { return Read(Command::kPatternExposurePeriod); }
+Request PatternConfigReadRequest() { return Read(Command::kPatternConfig); }
+Request NumImagesInFlashRequest() { return Read(Command::kNumImagesInFlash); }
+
+bool ParseExposurePeriod(const std::vector<uint8_t>& data, ExposurePeriod* out) {
+  if (data.size() < 8) return false;
+  const auto u32 = [&data](size_t at) {
+    return static_cast<uint32_t>(data[at]) | static_cast<uint32_t>(data[at + 1]) << 8 |
+           static_cast<uint32_t>(data[at + 2]) << 16 | static_cast<uint32_t>(data[at + 3]) << 24;
+  };
+  out->exposure_us = u32(0);
+  out->period_us = u32(4);
+  return true;
+}
+
+bool ParsePatternConfig(const std::vector<uint8_t>& data, PatternConfig* out) {
+  if (data.size() < 4) return false;
+  out->num_lut_entries = data[0] + 1;
+  out->repeat = data[1] != 0;
+  out->patterns_per_trig_out2 = data[2] + 1;
+  out->num_images = data[3] + 1;
+  return true;
 }
 
 std::string PatternLutEntry::Check() const {

@@ -64,6 +64,7 @@ enum class Command : uint16_t {
   kMailboxAddress = 0x1A32,         // 1 byte: LUT index to write next
   kMailboxControl = 0x1A33,         // 1 byte, see Mailbox
   kMailboxData = 0x1A34,            // n bytes: LUT payload
+  kNumImagesInFlash = 0x1A42,       // read, 1 byte: how many 24-bit images the flash holds
 };
 
 // "PAT_START_STOP (0x1A24)" style name for messages; "0x1234" for commands not listed above.
@@ -174,6 +175,26 @@ Request ValidationStatusRequest();  // read: one status byte
 Request TrigOut1Request(bool invert, uint8_t rising_delay, uint8_t falling_delay);
 Request TrigOut2Request(bool invert, uint8_t rising_delay);
 Request StatusRequest(Command which);  // kStatusHardware, kStatusSystem or kStatusMain
+
+// Read-backs of what the controller holds (the reads of the same commands; replies carry the parameters in the
+// layout the write takes). What a pattern is shown for, and when, follows from the exposure and period the
+// controller took, so the projector reads them back instead of trusting what it sent.
+Request ExposurePeriodReadRequest();  // PAT_EXPO_PRD read: 8 bytes, exposure µs (u32 LE), period µs (u32 LE)
+Request PatternConfigReadRequest();   // PAT_CONFIG read: 4 bytes as written (counts − 1)
+Request NumImagesInFlashRequest();    // NUM_IMAGE_IN_FLASH read: 1 byte
+struct ExposurePeriod {
+  uint32_t exposure_us = 0;
+  uint32_t period_us = 0;
+};
+// False when `data` is shorter than the layout (a reply too short to be the answer).
+bool ParseExposurePeriod(const std::vector<uint8_t>& data, ExposurePeriod* out);
+struct PatternConfig {
+  int num_lut_entries = 0;         // 1–128
+  bool repeat = false;
+  int patterns_per_trig_out2 = 0;  // 1–256
+  int num_images = 0;              // 1–64
+};
+bool ParsePatternConfig(const std::vector<uint8_t>& data, PatternConfig* out);
 
 // ---------------------------------------------------------------------------------------------------------------
 // Pattern LUT entries (24 bits, sent little endian as 3 bytes through MBOX_DATA; the fields as DLPU010

@@ -5,6 +5,8 @@
 #include <algorithm>
 #include <vector>
 
+#include <iterator>
+
 #include <gmock/gmock.h>
 #include <gtest/gtest.h>
 #include <opencv2/core.hpp>
@@ -186,6 +188,45 @@ TEST(Dlpc350Protocol, Replies) {
   const uint8_t short_report[] = {0x00, 0x01, 0x02, 0x00, 0xAA, 0xBB};
   ASSERT_TRUE(assembler.Feed(short_report, sizeof(short_report)));
   EXPECT_THAT(assembler.message().payload, ElementsAre(0xAA, 0xBB));
+}
+
+// The read-backs, by hand from the layout: a read sets flags 0xC0, length 2 (the command bytes only), CMD3 CMD2.
+// The controller answers PAT_EXPO_PRD with the 8 parameter bytes of the write: 16667 us = 0x0000411B, LE 1B 41 00
+// 00; 16000 us = 0x00003E80, LE 80 3E 00 00. PAT_CONFIG answers with its 4 bytes as written (counts - 1).
+TEST(Dlpc350Protocol, ReadBacksOfTheSequenceTimingConfigAndFlash) {
+  EXPECT_THAT(Head(EncodeRequest(ExposurePeriodReadRequest(), 7)[0], 7),
+              ElementsAre(0xC0, 0x07, 0x02, 0x00, 0x29, 0x1A, 0x00));
+  EXPECT_THAT(Head(EncodeRequest(PatternConfigReadRequest(), 8)[0], 7),
+              ElementsAre(0xC0, 0x08, 0x02, 0x00, 0x31, 0x1A, 0x00));
+  EXPECT_THAT(Head(EncodeRequest(NumImagesInFlashRequest(), 9)[0], 7),
+              ElementsAre(0xC0, 0x09, 0x02, 0x00, 0x42, 0x1A, 0x00));
+  EXPECT_EQ(CommandName(0x1A42), "NUM_IMAGE_IN_FLASH (0x1A42)");
+
+  // A reply report as the device sends it: flags (read), sequence, length 8, data, zero padding.
+  Report reply{};
+  const uint8_t head[] = {0x80, 0x07, 0x08, 0x00, 0x80, 0x3E, 0x00, 0x00, 0x1B, 0x41, 0x00, 0x00};
+  std::copy(std::begin(head), std::end(head), reply.begin());
+  MessageAssembler assembler;
+  ASSERT_TRUE(assembler.Feed(reply));
+  const Reply parsed = ParseReply(assembler.message());
+  EXPECT_FALSE(parsed.nack);
+  EXPECT_EQ(parsed.sequence, 7);
+  ExposurePeriod timing;
+  ASSERT_TRUE(ParseExposurePeriod(parsed.data, &timing));
+  EXPECT_EQ(timing.exposure_us, 16000u);
+  EXPECT_EQ(timing.period_us, 16667u);
+  EXPECT_FALSE(ParseExposurePeriod({0x80, 0x3E, 0x00}, &timing));
+
+  // PAT_CONFIG of 42 entries (0x29), repeat, 42 per TRIG_OUT2 (0x29), 2 images (0x01): the write and its answer.
+  EXPECT_THAT(Head(EncodeRequest(PatternConfigRequest(42, true, 42, 2), 3)[0], 10),
+              ElementsAre(0x40, 0x03, 0x06, 0x00, 0x31, 0x1A, 0x29, 0x01, 0x29, 0x01));
+  PatternConfig config;
+  ASSERT_TRUE(ParsePatternConfig({0x29, 0x01, 0x29, 0x01}, &config));
+  EXPECT_EQ(config.num_lut_entries, 42);
+  EXPECT_TRUE(config.repeat);
+  EXPECT_EQ(config.patterns_per_trig_out2, 42);
+  EXPECT_EQ(config.num_images, 2);
+  EXPECT_FALSE(ParsePatternConfig({0x29}, &config));
 }
 
 TEST(Dlpc350Protocol, ValidationStatusBits) {

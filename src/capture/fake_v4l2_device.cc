@@ -160,6 +160,33 @@ void FakeV4l2Device::Replug() {
   std::swap(state_, fresh.state_);
 }
 
+int FakeV4l2Device::ControlIndex(uint32_t id) const {
+  for (size_t i = 0; i < options_.controls.size(); ++i) {
+    if (options_.controls[i].id == id) return static_cast<int>(i);
+  }
+  return -1;
+}
+
+int FakeV4l2Device::ValidateControl(int index, int32_t* value) const {
+  const FakeV4l2Control& control = options_.controls[index];
+  if (control.auto_id != 0 && ControlValue(control.auto_id) != control.auto_manual_value) return -EACCES;
+  int32_t v = *value;
+  if (control.type == V4L2_CTRL_TYPE_MENU) {
+    if (v < control.minimum || v > control.maximum) return -ERANGE;
+    if (!control.menu_values.empty() &&
+        std::find(control.menu_values.begin(), control.menu_values.end(), v) == control.menu_values.end()) {
+      return -EINVAL;
+    }
+  } else {
+    v = std::clamp(v, control.minimum, control.maximum);
+    const int32_t step = std::max(control.step, 1);
+    v = control.minimum + static_cast<int32_t>(std::lround(double(v - control.minimum) / step)) * step;
+    if (v > control.maximum) v -= step;
+  }
+  *value = v;
+  return 0;
+}
+
 int32_t FakeV4l2Device::ControlValue(uint32_t id) const {
   for (size_t i = 0; i < options_.controls.size(); ++i) {
     if (options_.controls[i].id == id) return state_->control_values[i];
@@ -472,33 +499,74 @@ int FakeV4l2Device::DeviceIoctl(unsigned long request, void* arg) {
     case VIDIOC_G_CTRL:
     case VIDIOC_S_CTRL: {
       auto* value = static_cast<v4l2_control*>(arg);
-      for (size_t i = 0; i < options_.controls.size(); ++i) {
-        const FakeV4l2Control& control = options_.controls[i];
-        if (control.id != value->id) continue;
-        if (request == VIDIOC_G_CTRL) {
-          value->value = state_->control_values[i];
-          return 0;
-        }
-        control_log_.push_back("S_CTRL " + std::to_string(control.id) + " " + std::to_string(value->value));
-        if (control.auto_id != 0 && ControlValue(control.auto_id) != control.auto_manual_value) return -EACCES;
-        int32_t v = value->value;
-        if (control.type == V4L2_CTRL_TYPE_MENU) {
-          if (v < control.minimum || v > control.maximum) return -ERANGE;
-          if (!control.menu_values.empty() &&
-              std::find(control.menu_values.begin(), control.menu_values.end(), v) == control.menu_values.end()) {
-            return -EINVAL;
-          }
-        } else {
-          v = std::clamp(v, control.minimum, control.maximum);
-          const int32_t step = std::max(control.step, 1);
-          v = control.minimum + static_cast<int32_t>(std::lround(double(v - control.minimum) / step)) * step;
-          if (v > control.maximum) v -= step;
-        }
-        state_->control_values[i] = v;
-        value->value = v;
+      const int i = ControlIndex(value->id);
+      if (i < 0) return -EINVAL;
+      if (request == VIDIOC_G_CTRL) {
+        value->value = state_->control_values[i];
         return 0;
       }
-      return -EINVAL;
+      control_log_.push_back("S_CTRL " + std::to_string(value->id) + " " + std::to_string(value->value));
+      int32_t v = value->value;
+      if (const int r = ValidateControl(i, &v); r < 0) return r;
+      if (const auto it = options_.control_write_errors.find(value->id); it != options_.control_write_errors.end()) {
+        return it->second;
+      }
+      state_->control_values[i] = v;
+      value->value = v;
+      return 0;
+    }
+    case VIDIOC_G_EXT_CTRLS:
+    case VIDIOC_TRY_EXT_CTRLS:
+    case VIDIOC_S_EXT_CTRLS: {
+      // The kernel's rules (VIDIOC_G_EXT_CTRLS documentation; v4l2-ioctl.c and the control framework): every
+      // control of the class asked for (which = 0 takes any), else EINVAL with error_idx = count for G and S and
+      // the control for TRY; an unknown id or a refused value fails the whole call before anything changes, with
+      // error_idx = count for S and the control for G and TRY; a failing hardware write gives error_idx = that
+      // control, the ones before it written.
+      if (!options_.ext_controls) return -ENOTTY;
+      auto* controls = static_cast<v4l2_ext_controls*>(arg);
+      const bool set = request == VIDIOC_S_EXT_CTRLS;
+      const uint32_t count = controls->count;
+      if (count > 0 && controls->controls == nullptr) return -EFAULT;
+      std::vector<int> index(count);
+      std::vector<int32_t> values(count);
+      for (uint32_t k = 0; k < count; ++k) {
+        const v4l2_ext_control& control = controls->controls[k];
+        int r = 0;
+        index[k] = ControlIndex(control.id);
+        if (controls->which != V4L2_CTRL_WHICH_CUR_VAL && V4L2_CTRL_ID2WHICH(control.id) != controls->which) {
+          controls->error_idx = request == VIDIOC_TRY_EXT_CTRLS ? k : count;
+          return -EINVAL;
+        }
+        if (index[k] < 0) {
+          r = -EINVAL;
+        } else if (request != VIDIOC_G_EXT_CTRLS) {
+          values[k] = control.value;
+          r = ValidateControl(index[k], &values[k]);
+        }
+        if (r < 0) {
+          controls->error_idx = set ? count : k;
+          return r;
+        }
+      }
+      for (uint32_t k = 0; k < count; ++k) {
+        v4l2_ext_control& control = controls->controls[k];
+        if (request == VIDIOC_G_EXT_CTRLS) {
+          control.value = state_->control_values[index[k]];
+          continue;
+        }
+        if (set) {
+          control_log_.push_back("S_EXT_CTRLS " + std::to_string(control.id) + " " + std::to_string(control.value));
+          if (const auto it = options_.control_write_errors.find(control.id);
+              it != options_.control_write_errors.end()) {
+            controls->error_idx = k;
+            return it->second;
+          }
+          state_->control_values[index[k]] = values[k];
+        }
+        control.value = values[k];
+      }
+      return 0;
     }
     case VIDIOC_REQBUFS: {
       auto* request_buffers = static_cast<v4l2_requestbuffers*>(arg);

@@ -3,9 +3,12 @@
 // (../shared/notes/hardware-io.md §1-2):
 //  - formats: S_FMT/TRY_FMT adjust the request to the nearest listed size of the format (an unknown fourcc gets
 //    the first format), bytesperline may be padded; S_PARM picks the nearest listed frame interval;
-//  - controls: QUERYCTRL/G_CTRL/S_CTRL; values are clamped to the range and rounded to the step (as the control
-//    framework does); a manual control is inactive (S_CTRL gives EACCES, as recent uvcvideo) while its auto
-//    control is on; missing controls give EINVAL;
+//  - controls: QUERYCTRL/G_CTRL/S_CTRL and the extended G/S/TRY_EXT_CTRLS (one control class per call, or
+//    which = 0; error_idx as the kernel sets it: = count when S_EXT_CTRLS fails validation and nothing changed,
+//    = the control for G/TRY and for a failing write, the controls before it written); values are clamped to the
+//    range and rounded to the step (as the control framework does); a manual control is inactive (EACCES, as
+//    recent uvcvideo) while its auto control is on; missing controls give EINVAL; a driver without extended
+//    controls (ENOTTY) and a control whose hardware write fails can be scripted;
 //  - MMAP streaming: REQBUFS (the count is clamped to [2, 8]), QUERYBUF, mmap, QBUF, DQBUF (EAGAIN when empty,
 //    as with O_NONBLOCK), STREAMON/STREAMOFF; frames whose buffer queue is empty are dropped (a sequence gap);
 //  - a virtual clock (capture/clock.h): frame n starts exposing at stream start + n * period and is ready one
@@ -80,6 +83,9 @@ struct FakeV4l2DeviceOptions {
   // After an unplug (kEnodev) the device comes back by itself this many milliseconds (virtual clock) after its
   // last descriptor was closed, as a replugged camera's node and by-id link return; -1 = only Replug() does it.
   double replug_after_ms = -1;
+  bool ext_controls = true;  // false: G/S/TRY_EXT_CTRLS give ENOTTY (a driver with only G_CTRL/S_CTRL)
+  // Controls whose hardware write fails (after validation) with the given -errno, e.g. {V4L2_CID_GAIN, -EIO}.
+  std::map<uint32_t, int> control_write_errors;
 };
 
 // The controls of a typical UVC webcam: auto exposure (menu, manual = 1), exposure time absolute (3..2047, unit
@@ -104,7 +110,10 @@ class FakeV4l2Device final : public V4l2Io {
   void Replug();
 
   // What happened, for tests.
-  const std::vector<std::string>& control_log() const { return control_log_; }  // "S_CTRL <id> <value>" in order
+  // The control writes, in order, with the value asked for: "S_CTRL <id> <value>" for every S_CTRL of a control
+  // the device has (also a refused one), "S_EXT_CTRLS <id> <value>" for each control an S_EXT_CTRLS call that
+  // passed validation wrote, up to and including one whose write failed.
+  const std::vector<std::string>& control_log() const { return control_log_; }
   int num_streamons() const { return num_streamons_; }
   int num_open_fds() const { return static_cast<int>(fds_.size()); }
   int num_mapped() const { return num_mapped_; }
@@ -131,6 +140,8 @@ class FakeV4l2Device final : public V4l2Io {
   struct Buffer;
   struct State;
   int DeviceIoctl(unsigned long request, void* arg);
+  int ControlIndex(uint32_t id) const;                  // -1 when the device lacks it
+  int ValidateControl(int index, int32_t* value) const;  // clamps and rounds *value; 0 or -errno
   void Produce();  // makes every frame ready by now
   void FillBuffer(Buffer& buffer, int64_t sequence, int64_t exposure_start_ns);
   const FakeFault* FindFault(FakeFaultKind kind, int64_t sequence) const;

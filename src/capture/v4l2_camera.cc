@@ -444,65 +444,169 @@ void V4l2Camera::Configure() {
 }
 
 void V4l2Camera::SetControls() {
-  // Auto first, then the value: drivers refuse (EACCES) writes to a control its auto mode makes inactive.
-  std::vector<std::pair<uint32_t, int32_t>> writes;
+  // Auto first, then the value: drivers refuse (EACCES) writes to a control its auto mode makes inactive. So the
+  // writes go in two stages, the auto switches and then the values, and within a stage one VIDIOC_S_EXT_CTRLS per
+  // control class (auto exposure and focus are camera-class controls, gain and white balance user-class ones).
+  struct Write {
+    uint32_t id;
+    int32_t value;
+    int stage;  // 0: an auto switch or a plain setting, 1: a value its auto switch guards
+  };
+  std::vector<Write> writes;
   if (options_.exposure_us >= 0) {
-    writes.emplace_back(V4L2_CID_EXPOSURE_AUTO, V4L2_EXPOSURE_MANUAL);
-    writes.emplace_back(V4L2_CID_EXPOSURE_AUTO_PRIORITY, 0);
-    writes.emplace_back(V4L2_CID_EXPOSURE_ABSOLUTE, static_cast<int32_t>(std::lround(options_.exposure_us / 100)));
+    writes.push_back({V4L2_CID_EXPOSURE_AUTO, V4L2_EXPOSURE_MANUAL, 0});
+    writes.push_back({V4L2_CID_EXPOSURE_AUTO_PRIORITY, 0, 0});
+    writes.push_back({V4L2_CID_EXPOSURE_ABSOLUTE, static_cast<int32_t>(std::lround(options_.exposure_us / 100)), 1});
   }
   if (options_.gain >= 0) {
-    writes.emplace_back(V4L2_CID_AUTOGAIN, 0);
-    writes.emplace_back(V4L2_CID_GAIN, options_.gain);
+    writes.push_back({V4L2_CID_AUTOGAIN, 0, 0});
+    writes.push_back({V4L2_CID_GAIN, options_.gain, 1});
   }
   if (options_.white_balance_k >= 0) {
-    writes.emplace_back(V4L2_CID_AUTO_WHITE_BALANCE, 0);
-    writes.emplace_back(V4L2_CID_WHITE_BALANCE_TEMPERATURE, options_.white_balance_k);
+    writes.push_back({V4L2_CID_AUTO_WHITE_BALANCE, 0, 0});
+    writes.push_back({V4L2_CID_WHITE_BALANCE_TEMPERATURE, options_.white_balance_k, 1});
   }
   if (options_.focus >= 0) {
-    writes.emplace_back(V4L2_CID_FOCUS_AUTO, 0);
-    writes.emplace_back(V4L2_CID_FOCUS_ABSOLUTE, options_.focus);
+    writes.push_back({V4L2_CID_FOCUS_AUTO, 0, 0});
+    writes.push_back({V4L2_CID_FOCUS_ABSOLUTE, options_.focus, 1});
   }
-  if (options_.backlight_compensation_off) writes.emplace_back(V4L2_CID_BACKLIGHT_COMPENSATION, 0);
+  if (options_.backlight_compensation_off) writes.push_back({V4L2_CID_BACKLIGHT_COMPENSATION, 0, 0});
   if (options_.power_line_frequency >= 0) {
-    writes.emplace_back(V4L2_CID_POWER_LINE_FREQUENCY, options_.power_line_frequency);
+    writes.push_back({V4L2_CID_POWER_LINE_FREQUENCY, options_.power_line_frequency, 0});
   }
-  for (const auto& [id, value] : writes) {
+
+  // Which controls the device has (QUERYCTRL); the missing ones are reported and skipped.
+  std::vector<v4l2_queryctrl> queries;
+  std::vector<size_t> present;  // indices into controls_
+  for (const Write& write : writes) {
     V4l2ControlResult result;
-    result.id = id;
-    result.name = ControlName(id);
-    result.requested = value;
+    result.id = write.id;
+    result.name = ControlName(write.id);
+    result.requested = write.value;
     v4l2_queryctrl query{};
-    query.id = id;
+    query.id = write.id;
     const int q = Xioctl(VIDIOC_QUERYCTRL, &query);
     if (q == -ENODEV) ThrowSystemError("VIDIOC_QUERYCTRL", q);
     if (q < 0 || (query.flags & V4L2_CTRL_FLAG_DISABLED)) {
       result.status = V4l2ControlResult::Status::kMissing;
       STRIA_LOG(Warning) << options_.device << ": has no control " << result.name << "; left as it is";
-      controls_.push_back(result);
-      continue;
+    } else {
+      present.push_back(controls_.size());
     }
-    v4l2_control control{};
-    control.id = id;
-    control.value = value;
-    const int s = Xioctl(VIDIOC_S_CTRL, &control);
-    if (s == -ENODEV) ThrowSystemError("VIDIOC_S_CTRL", s);
-    v4l2_control readback{};
-    readback.id = id;
-    if (Xioctl(VIDIOC_G_CTRL, &readback) >= 0) result.actual = readback.value;
-    if (s < 0) {
+    queries.push_back(query);
+    controls_.push_back(result);
+  }
+
+  std::vector<int> errors(controls_.size(), 0);  // per control: 0 written, else -errno
+  for (int stage = 0; stage < 2; ++stage) {
+    for (const uint32_t control_class : {static_cast<uint32_t>(V4L2_CTRL_CLASS_CAMERA),
+                                         static_cast<uint32_t>(V4L2_CTRL_CLASS_USER)}) {
+      std::vector<size_t> group;
+      for (const size_t i : present) {
+        if (writes[i].stage == stage && V4L2_CTRL_ID2CLASS(writes[i].id) == control_class) group.push_back(i);
+      }
+      if (!group.empty()) WriteControls(control_class, group, &errors);
+    }
+  }
+
+  for (const size_t i : present) {
+    V4l2ControlResult& result = controls_[i];
+    const int32_t value = writes[i].value;
+    if (errors[i] < 0) {
       result.status = V4l2ControlResult::Status::kFailed;
-      result.error = ErrnoName(s);
+      result.error = ErrnoName(errors[i]);
       STRIA_LOG(Warning) << options_.device << ": setting " << result.name << " = " << value << " failed: "
                          << result.error << " (it reads " << result.actual << ")";
     } else if (result.actual != value) {
       result.status = V4l2ControlResult::Status::kAdjusted;
       STRIA_LOG(Warning) << options_.device << ": " << result.name << " = " << value << " became " << result.actual
-                         << " (range " << query.minimum << ".." << query.maximum << " step " << query.step << ")";
+                         << " (range " << queries[i].minimum << ".." << queries[i].maximum << " step "
+                         << queries[i].step << ")";
     }
-    if (id == V4L2_CID_EXPOSURE_ABSOLUTE && s >= 0) exposure_us_ = 100.0 * result.actual;
-    if (id == V4L2_CID_GAIN && s >= 0) gain_ = result.actual;
-    controls_.push_back(result);
+    if (result.id == V4L2_CID_EXPOSURE_ABSOLUTE && errors[i] == 0) exposure_us_ = 100.0 * result.actual;
+    if (result.id == V4L2_CID_GAIN && errors[i] == 0) gain_ = result.actual;
+  }
+}
+
+void V4l2Camera::WriteControls(uint32_t control_class, const std::vector<size_t>& group, std::vector<int>* errors) {
+  const auto single = [&](size_t i) {  // one control on its own: S_EXT_CTRLS with one entry, or S_CTRL
+    if (ext_controls_) {
+      v4l2_ext_control control{};
+      control.id = controls_[i].id;
+      control.value = controls_[i].requested;
+      v4l2_ext_controls request{};
+      request.which = control_class;
+      request.count = 1;
+      request.controls = &control;
+      const int r = Xioctl(VIDIOC_S_EXT_CTRLS, &request);
+      if (r != -ENOTTY) return r;
+      ext_controls_ = false;
+    }
+    v4l2_control control{};
+    control.id = controls_[i].id;
+    control.value = controls_[i].requested;
+    return Xioctl(VIDIOC_S_CTRL, &control);
+  };
+
+  // All of the group in one call. On failure error_idx says what happened (kernel docs, VIDIOC_S_EXT_CTRLS):
+  // = count: the values were refused while being checked and nothing was written, so each control is written on
+  // its own to learn which; < count: the controls before it were written, that one failed, the rest go again.
+  size_t begin = 0;
+  while (begin < group.size() && ext_controls_) {
+    std::vector<v4l2_ext_control> batch(group.size() - begin);
+    for (size_t k = 0; k < batch.size(); ++k) {
+      batch[k].id = controls_[group[begin + k]].id;
+      batch[k].value = controls_[group[begin + k]].requested;
+    }
+    v4l2_ext_controls request{};
+    request.which = control_class;
+    request.count = static_cast<uint32_t>(batch.size());
+    request.controls = batch.data();
+    request.error_idx = request.count;  // a driver that fails without setting it gets the one-by-one path
+    const int r = Xioctl(VIDIOC_S_EXT_CTRLS, &request);
+    if (r == -ENODEV) ThrowSystemError("VIDIOC_S_EXT_CTRLS", r);
+    if (r == -ENOTTY) {
+      STRIA_LOG(Info) << options_.device << ": no extended controls (VIDIOC_S_EXT_CTRLS: ENOTTY); using VIDIOC_S_CTRL";
+      ext_controls_ = false;
+      break;
+    }
+    if (r >= 0) {
+      begin = group.size();
+      break;
+    }
+    if (request.error_idx < request.count) {
+      (*errors)[group[begin + request.error_idx]] = r;
+      begin += request.error_idx + 1;
+      continue;
+    }
+    for (; begin < group.size(); ++begin) (*errors)[group[begin]] = single(group[begin]);
+  }
+  for (; begin < group.size(); ++begin) {
+    const int r = single(group[begin]);
+    if (r == -ENODEV) ThrowSystemError("VIDIOC_S_CTRL", r);
+    (*errors)[group[begin]] = r;
+  }
+  for (const size_t i : group) {
+    if ((*errors)[i] == -ENODEV) ThrowSystemError("VIDIOC_S_EXT_CTRLS", (*errors)[i]);
+  }
+
+  // Read back what the driver made of them: G_EXT_CTRLS for the group, else G_CTRL each.
+  std::vector<v4l2_ext_control> readback(group.size());
+  for (size_t k = 0; k < group.size(); ++k) readback[k].id = controls_[group[k]].id;
+  v4l2_ext_controls request{};
+  request.which = control_class;
+  request.count = static_cast<uint32_t>(readback.size());
+  request.controls = readback.data();
+  if (ext_controls_ && Xioctl(VIDIOC_G_EXT_CTRLS, &request) >= 0) {
+    for (size_t k = 0; k < group.size(); ++k) controls_[group[k]].actual = readback[k].value;
+    return;
+  }
+  for (const size_t i : group) {
+    v4l2_control control{};
+    control.id = controls_[i].id;
+    const int r = Xioctl(VIDIOC_G_CTRL, &control);
+    if (r == -ENODEV) ThrowSystemError("VIDIOC_G_CTRL", r);
+    if (r >= 0) controls_[i].actual = control.value;
   }
 }
 
@@ -693,6 +797,7 @@ CameraInfo V4l2Camera::Info() const {
   info.height = format_.height;
   info.bit_depth = SixteenBitDepth(fourcc_) > 0 ? 16 : 8;
   info.channels = options_.colour ? 3 : 1;
+  info.pixel_format = FourccToString(fourcc_);
   info.exposure_us = exposure_us_;
   info.gain = gain_;
   return info;

@@ -3,6 +3,13 @@
 // set in the order drivers need. Every system call goes through V4l2Io, so the same code runs against the kernel,
 // the fake device of the tests and vivid in a QEMU guest.
 //
+// Controls: the auto switches first, then the values they guard, each stage as one VIDIOC_S_EXT_CTRLS per control
+// class (camera class: auto exposure, exposure time, focus; user class: gain, white balance, backlight, power
+// line), read back with VIDIOC_G_EXT_CTRLS. A failed call is taken apart by its error_idx: = count (a value
+// refused while checking, nothing written) writes each control on its own to find which; < count (that control's
+// write failed, the ones before it were written) reports it and writes the rest again. A driver without extended
+// controls (ENOTTY) gets VIDIOC_S_CTRL / G_CTRL. Each control ends kSet, kAdjusted, kMissing or kFailed.
+//
 // Error policy (the kernel's codes, as measured on vivid; ../shared/notes/hardware-io.md §1.2):
 //   EINTR  from an ioctl: retried; from poll: the cancel flag is checked, then the wait goes on.
 //   EAGAIN from DQBUF: back to poll.
@@ -159,6 +166,9 @@ class V4l2Camera final : public Camera {
   [[noreturn]] void ThrowSystemError(const std::string& what, int error);
   void Configure();
   void SetControls();
+  // Writes controls_[i] (i in `group`, all of `control_class`) to their requested values, in order, and reads
+  // them back into .actual; (*errors)[i] = 0 or the -errno of a refused write. ENODEV throws.
+  void WriteControls(uint32_t control_class, const std::vector<size_t>& group, std::vector<int>* errors);
   void StartStreaming();
   void StopStreaming();
   void RestartStream(const std::string& why);
@@ -183,6 +193,7 @@ class V4l2Camera final : public Camera {
   std::vector<MappedBuffer> buffers_;
   bool streaming_ = false;
   int64_t last_sequence_ = -1;
+  bool ext_controls_ = true;  // false once the driver answered VIDIOC_S_EXT_CTRLS with ENOTTY
   double exposure_us_ = -1;  // read back, -1 = unknown
   double gain_ = -1;
   V4l2CameraStats stats_;

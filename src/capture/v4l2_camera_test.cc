@@ -4,6 +4,7 @@
 #include <linux/videodev2.h>
 
 #include <algorithm>
+#include <map>
 #include <string>
 #include <vector>
 
@@ -225,7 +226,8 @@ TEST(V4l2CameraTest, SetsControlsAutoFirstWithReadBack) {
 
   const std::vector<std::string>& log = rig.device.control_log();
   auto position = [&](uint32_t id, int value) {
-    const auto it = std::find(log.begin(), log.end(), "S_CTRL " + std::to_string(id) + " " + std::to_string(value));
+    const auto it =
+        std::find(log.begin(), log.end(), "S_EXT_CTRLS " + std::to_string(id) + " " + std::to_string(value));
     EXPECT_NE(it, log.end()) << id;
     return it - log.begin();
   };
@@ -241,6 +243,165 @@ TEST(V4l2CameraTest, SetsControlsAutoFirstWithReadBack) {
     const bool adjusted = result.id == V4L2_CID_GAIN || result.id == V4L2_CID_FOCUS_ABSOLUTE;
     EXPECT_EQ(result.status == V4l2ControlResult::Status::kAdjusted, adjusted);
   }
+}
+
+// The writes go as VIDIOC_S_EXT_CTRLS, one call per control class and stage: the camera-class auto switches
+// (auto exposure, dynamic framerate, continuous focus), the user-class ones (auto gain, auto white balance,
+// backlight, power line), then the camera-class values (exposure, focus) and the user-class values (gain, white
+// balance temperature). The fake logs every control of a call that passed validation in call order.
+TEST(V4l2CameraTest, WritesControlsPerClassThroughExtendedControls) {
+  Rig rig;
+  V4l2CameraOptions options = rig.Options();
+  options.exposure_us = 10000;
+  options.gain = 12;
+  options.white_balance_k = 4500;
+  options.focus = 40;
+  options.power_line_frequency = 1;
+  V4l2Camera camera(options, &rig.device, &rig.clock);
+  auto entry = [](uint32_t id, int value) { return "S_EXT_CTRLS " + std::to_string(id) + " " + std::to_string(value); };
+  const std::vector<std::string> expected = {
+      entry(V4L2_CID_EXPOSURE_AUTO, 1), entry(V4L2_CID_EXPOSURE_AUTO_PRIORITY, 0), entry(V4L2_CID_FOCUS_AUTO, 0),
+      entry(V4L2_CID_AUTOGAIN, 0), entry(V4L2_CID_AUTO_WHITE_BALANCE, 0), entry(V4L2_CID_BACKLIGHT_COMPENSATION, 0),
+      entry(V4L2_CID_POWER_LINE_FREQUENCY, 1), entry(V4L2_CID_EXPOSURE_ABSOLUTE, 100),
+      entry(V4L2_CID_FOCUS_ABSOLUTE, 40), entry(V4L2_CID_GAIN, 12), entry(V4L2_CID_WHITE_BALANCE_TEMPERATURE, 4500)};
+  EXPECT_EQ(rig.device.control_log(), expected);
+  for (const V4l2ControlResult& result : camera.controls()) {
+    EXPECT_EQ(result.status, V4l2ControlResult::Status::kSet) << result.name;
+    EXPECT_EQ(result.actual, result.requested) << result.name;
+    EXPECT_EQ(rig.device.ControlValue(result.id), result.requested) << result.name;
+  }
+}
+
+// A driver without extended controls (ENOTTY, as the kernel answers an ioctl a driver lacks): the same order and
+// read-back through S_CTRL/G_CTRL.
+TEST(V4l2CameraTest, FallsBackToSCtrlWithoutExtendedControls) {
+  FakeV4l2DeviceOptions device_options;
+  device_options.ext_controls = false;
+  Rig rig(device_options);
+  V4l2CameraOptions options = rig.Options();
+  options.exposure_us = 10000;
+  options.gain = 300;  // clamped to 255
+  options.focus = 37;  // rounded to 35
+  V4l2Camera camera(options, &rig.device, &rig.clock);
+  for (const std::string& line : rig.device.control_log()) EXPECT_THAT(line, ::testing::StartsWith("S_CTRL ")) << line;
+  EXPECT_EQ(rig.device.control_log().size(), camera.controls().size());
+  EXPECT_EQ(rig.device.ControlValue(V4L2_CID_EXPOSURE_ABSOLUTE), 100);
+  for (const V4l2ControlResult& result : camera.controls()) {
+    SCOPED_TRACE(result.name);
+    EXPECT_EQ(result.actual, rig.device.ControlValue(result.id));
+    const bool adjusted = result.id == V4L2_CID_GAIN || result.id == V4L2_CID_FOCUS_ABSOLUTE;
+    EXPECT_EQ(result.status, adjusted ? V4l2ControlResult::Status::kAdjusted : V4l2ControlResult::Status::kSet);
+  }
+  EXPECT_DOUBLE_EQ(camera.Info().gain, 255);
+}
+
+// error_idx < count: a control whose write fails in the middle of a call. The ones before it are written, it is
+// reported with its errno, and the ones after it are written by a second call.
+TEST(V4l2CameraTest, AFailedWriteInACallIsReportedAndTheRestWritten) {
+  FakeV4l2DeviceOptions device_options;
+  device_options.control_write_errors = {{V4L2_CID_EXPOSURE_AUTO_PRIORITY, -EIO}, {V4L2_CID_GAIN, -EIO}};
+  Rig rig(device_options);
+  V4l2CameraOptions options = rig.Options();
+  options.exposure_us = 20000;
+  options.gain = 50;
+  options.white_balance_k = 5000;
+  options.focus = 100;
+  V4l2Camera camera(options, &rig.device, &rig.clock);
+  for (const V4l2ControlResult& result : camera.controls()) {
+    SCOPED_TRACE(result.name);
+    const bool broken = result.id == V4L2_CID_EXPOSURE_AUTO_PRIORITY || result.id == V4L2_CID_GAIN;
+    EXPECT_EQ(result.status, broken ? V4l2ControlResult::Status::kFailed : V4l2ControlResult::Status::kSet);
+    if (broken) {
+      EXPECT_THAT(result.error, HasSubstr("EIO"));
+      EXPECT_EQ(result.actual, rig.device.ControlValue(result.id));  // read back: the default, unchanged
+    }
+  }
+  EXPECT_EQ(rig.device.ControlValue(V4L2_CID_EXPOSURE_AUTO), V4L2_EXPOSURE_MANUAL);  // before the failing one
+  EXPECT_EQ(rig.device.ControlValue(V4L2_CID_FOCUS_AUTO), 0);                        // after it, second call
+  EXPECT_EQ(rig.device.ControlValue(V4L2_CID_EXPOSURE_ABSOLUTE), 200);
+  EXPECT_EQ(rig.device.ControlValue(V4L2_CID_FOCUS_ABSOLUTE), 100);
+  EXPECT_EQ(rig.device.ControlValue(V4L2_CID_WHITE_BALANCE_TEMPERATURE), 5000);  // after the failed gain
+  EXPECT_DOUBLE_EQ(camera.Info().gain, -1);  // not set: unknown
+}
+
+// error_idx == count: a value refused while the call is checked, nothing written. A camera whose auto exposure
+// offers only aperture priority (3) refuses manual (EINVAL); each control is then written on its own, so the
+// others of the call are still set, and the exposure time, inactive while auto is on, is refused (EACCES).
+TEST(V4l2CameraTest, ARefusedValueFailsAloneAndTheOthersAreSet) {
+  FakeV4l2DeviceOptions device_options;
+  device_options.controls = DefaultUvcControls();
+  for (FakeV4l2Control& control : device_options.controls) {
+    if (control.id == V4L2_CID_EXPOSURE_AUTO) control.menu_values = {V4L2_EXPOSURE_APERTURE_PRIORITY};
+  }
+  Rig rig(device_options);
+  V4l2CameraOptions options = rig.Options();
+  options.exposure_us = 10000;
+  options.focus = 50;
+  V4l2Camera camera(options, &rig.device, &rig.clock);
+  std::map<uint32_t, V4l2ControlResult> results;
+  for (const V4l2ControlResult& result : camera.controls()) results[result.id] = result;
+  EXPECT_EQ(results[V4L2_CID_EXPOSURE_AUTO].status, V4l2ControlResult::Status::kFailed);
+  EXPECT_THAT(results[V4L2_CID_EXPOSURE_AUTO].error, HasSubstr("EINVAL"));
+  EXPECT_EQ(results[V4L2_CID_EXPOSURE_AUTO].actual, V4L2_EXPOSURE_APERTURE_PRIORITY);
+  EXPECT_EQ(results[V4L2_CID_EXPOSURE_ABSOLUTE].status, V4l2ControlResult::Status::kFailed);
+  EXPECT_THAT(results[V4L2_CID_EXPOSURE_ABSOLUTE].error, HasSubstr("EACCES"));
+  EXPECT_EQ(results[V4L2_CID_EXPOSURE_AUTO_PRIORITY].status, V4l2ControlResult::Status::kSet);
+  EXPECT_EQ(results[V4L2_CID_FOCUS_AUTO].status, V4l2ControlResult::Status::kSet);
+  EXPECT_EQ(results[V4L2_CID_FOCUS_ABSOLUTE].status, V4l2ControlResult::Status::kSet);
+  EXPECT_EQ(rig.device.ControlValue(V4L2_CID_FOCUS_ABSOLUTE), 50);
+  EXPECT_DOUBLE_EQ(camera.Info().exposure_us, -1);
+  EXPECT_FALSE(camera.Next().image.empty());
+}
+
+// The fake's extended controls follow the kernel's rules (VIDIOC_G_EXT_CTRLS documentation, checked against the
+// kernel in the vivid guest): one class per call, else EINVAL with error_idx = count for S and G and the control
+// for TRY; an unknown id or refused value: error_idx = count for S (nothing changed), the control for G and TRY.
+TEST(V4l2CameraTest, FakeExtendedControlsFollowTheKernelsErrorIndexRules) {
+  Rig rig;
+  const int fd = rig.device.Open("/dev/video0", O_RDWR);
+  v4l2_ext_control mixed[2] = {};
+  mixed[0].id = V4L2_CID_EXPOSURE_AUTO;
+  mixed[0].value = V4L2_EXPOSURE_MANUAL;
+  mixed[1].id = V4L2_CID_GAIN;  // user class in a camera-class call
+  mixed[1].value = 7;
+  v4l2_ext_controls request{};
+  request.which = V4L2_CTRL_CLASS_CAMERA;
+  request.count = 2;
+  request.controls = mixed;
+  EXPECT_EQ(rig.device.Ioctl(fd, VIDIOC_S_EXT_CTRLS, &request), -EINVAL);
+  EXPECT_EQ(request.error_idx, 2u);
+  EXPECT_EQ(rig.device.ControlValue(V4L2_CID_EXPOSURE_AUTO), V4L2_EXPOSURE_APERTURE_PRIORITY);  // unchanged
+  request.error_idx = 0;
+  EXPECT_EQ(rig.device.Ioctl(fd, VIDIOC_TRY_EXT_CTRLS, &request), -EINVAL);
+  EXPECT_EQ(request.error_idx, 1u);
+  EXPECT_EQ(rig.device.Ioctl(fd, VIDIOC_G_EXT_CTRLS, &request), -EINVAL);
+  EXPECT_EQ(request.error_idx, 2u);
+  // An unknown id: G and TRY name it, S gives count.
+  v4l2_ext_control unknown[2] = {};
+  unknown[0].id = V4L2_CID_FOCUS_AUTO;
+  unknown[1].id = V4L2_CID_IRIS_ABSOLUTE;  // the fake UVC camera has no iris
+  v4l2_ext_controls camera_class{};
+  camera_class.which = V4L2_CTRL_CLASS_CAMERA;
+  camera_class.count = 2;
+  camera_class.controls = unknown;
+  EXPECT_EQ(rig.device.Ioctl(fd, VIDIOC_G_EXT_CTRLS, &camera_class), -EINVAL);
+  EXPECT_EQ(camera_class.error_idx, 1u);
+  EXPECT_EQ(rig.device.Ioctl(fd, VIDIOC_S_EXT_CTRLS, &camera_class), -EINVAL);
+  EXPECT_EQ(camera_class.error_idx, 2u);
+  EXPECT_EQ(rig.device.ControlValue(V4L2_CID_FOCUS_AUTO), 1);  // unchanged
+  request.which = V4L2_CTRL_WHICH_CUR_VAL;  // any class
+  EXPECT_EQ(rig.device.Ioctl(fd, VIDIOC_G_EXT_CTRLS, &request), 0);
+  EXPECT_EQ(mixed[0].value, V4L2_EXPOSURE_APERTURE_PRIORITY);
+  v4l2_ext_control focus{};
+  focus.id = V4L2_CID_FOCUS_ABSOLUTE;
+  focus.value = 37;
+  v4l2_ext_controls one{};
+  one.which = V4L2_CTRL_CLASS_CAMERA;
+  one.count = 1;
+  one.controls = &focus;
+  EXPECT_EQ(rig.device.Ioctl(fd, VIDIOC_S_EXT_CTRLS, &one), -EACCES);  // continuous autofocus is on
+  EXPECT_EQ(one.error_idx, 1u);
+  rig.device.Close(fd);
 }
 
 // The fake device enforces the rule the order exists for: a manual control is inactive while auto is on.

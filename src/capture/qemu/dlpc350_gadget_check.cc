@@ -124,10 +124,24 @@ int main() {
     const auto run =
         client.Read(dlpc350::Request{static_cast<uint16_t>(dlpc350::Command::kPatternStartStop), true, {}});
     *d = std::to_string(patterns.size()) + " patterns, validation status " +
-         std::to_string(projector.LastValidation().bits);
-    const bool ok = mode == std::vector<uint8_t>{1} && run == std::vector<uint8_t>{2};
+         std::to_string(projector.LastValidation().bits) + ", exposure/period read back " +
+         std::to_string(projector.Timing().exposure_us) + "/" + std::to_string(projector.Timing().period_us) + " us";
+    const bool ok = mode == std::vector<uint8_t>{1} && run == std::vector<uint8_t>{2} &&
+                    projector.Timing().exposure_us == options.exposure_us &&
+                    projector.Timing().period_us == options.period_us;
     projector.Stop();
     return ok;
+  });
+  Check("a sequence whose images lie beyond the flash is refused (NUM_IMAGE_IN_FLASH read)", [&](std::string* d) {
+    MonotonicClock clock;
+    Dlpc350ProjectorOptions options;
+    options.width = 64;
+    options.height = 32;
+    options.first_flash_image = 64;  // the responder's model holds 64 images: 0-63
+    Dlpc350Projector projector(transport.get(), &clock, options);
+    std::vector<cv::Mat> patterns(4, cv::Mat(32, 64, CV_8UC1, cv::Scalar(255)));
+    *d = InputErrorTextOf([&] { projector.Load(patterns); });
+    return d->find("but the flash holds 64 images") != std::string::npos;
   });
   Check("settings are refused while the sequence runs (NACK from the device)", [&](std::string* d) {
     client.Write(dlpc350::StartStopRequest(dlpc350::StartStop::kStart));

@@ -14,6 +14,7 @@
 #include <sys/ioctl.h>
 #include <unistd.h>
 
+#include <cerrno>
 #include <chrono>
 #include <cmath>
 #include <cstdio>
@@ -149,12 +150,18 @@ int main(int argc, char** argv) {
   const std::string path = argc > 1 ? argv[1] : "/dev/video0";
   const std::string out = argc > 2 ? argv[2] : "/tmp/session";
 
+  // The camera is opened by its stable link (run-vivid-test makes /dev/v4l/by-id as udev's rules would), as at
+  // the station; every check below goes through it.
+  const bool by_id = path.rfind("/dev/v4l/by-id/", 0) == 0;
   Check("list devices", [&]() -> std::string {
     SystemV4l2Io io;
     for (const V4l2DeviceDescription& d : ListV4l2Devices(io)) {
-      if (d.path != path) continue;
-      std::printf("  %s: %s, driver %s, %zu formats, %zu controls\n", d.path.c_str(), d.card.c_str(), d.driver.c_str(),
+      if (d.path != path && d.by_id != path) continue;
+      std::printf("  %s (%s): %s, driver %s, %zu formats, %zu controls\n", d.path.c_str(),
+                  d.by_id.empty() ? "no by-id link" : d.by_id.c_str(), d.card.c_str(), d.driver.c_str(),
                   d.formats.size(), d.controls.size());
+      if (!by_id) return "the camera is not opened by a /dev/v4l/by-id link: " + path;
+      if (d.by_id != path) return "the by-id link of " + d.path + " is '" + d.by_id + "', not " + path;
       if (d.driver != "vivid") return "driver is " + d.driver;
       if (!d.is_capture) return "not a capture node";
       bool grey = false;
@@ -190,6 +197,71 @@ int main(int argc, char** argv) {
       return "";
     });
   }
+
+  // Controls through VIDIOC_S_EXT_CTRLS / G_EXT_CTRLS on the kernel's control framework. vivid has the user-class
+  // auto gain and gain (an auto cluster) and no camera-class controls (exposure, focus), which are reported
+  // missing; the raw calls check the error_idx rules the fake device models.
+  Check("extended controls", [&]() -> std::string {
+    {
+      const int fd = ::open(path.c_str(), O_RDWR | O_NONBLOCK);
+      if (fd < 0) return std::string("cannot open ") + path;
+      int camera_class = 0;
+      v4l2_queryctrl q{};
+      q.id = V4L2_CTRL_FLAG_NEXT_CTRL;
+      while (::ioctl(fd, VIDIOC_QUERYCTRL, &q) == 0) {
+        if (V4L2_CTRL_ID2CLASS(q.id) == V4L2_CTRL_CLASS_CAMERA && q.type != V4L2_CTRL_TYPE_CTRL_CLASS) {
+          ++camera_class;
+          std::printf("  camera-class control 0x%08x '%s'\n", q.id, reinterpret_cast<const char*>(q.name));
+        }
+        q.id |= V4L2_CTRL_FLAG_NEXT_CTRL;
+      }
+      std::printf("  %d camera-class controls\n", camera_class);
+      v4l2_ext_control mixed[2] = {};
+      mixed[0].id = V4L2_CID_AUTOGAIN;
+      mixed[1].id = V4L2_CID_EXPOSURE_ABSOLUTE;  // camera class, and vivid lacks it
+      v4l2_ext_controls request{};
+      request.which = V4L2_CTRL_CLASS_USER;
+      request.count = 2;
+      request.controls = mixed;
+      const int s_result = ::ioctl(fd, VIDIOC_S_EXT_CTRLS, &request) == 0 ? 0 : errno;
+      const uint32_t s_index = request.error_idx;
+      request.error_idx = 0;
+      const int try_result = ::ioctl(fd, VIDIOC_TRY_EXT_CTRLS, &request) == 0 ? 0 : errno;
+      const uint32_t try_index = request.error_idx;
+      request.error_idx = 0;
+      const int g_result = ::ioctl(fd, VIDIOC_G_EXT_CTRLS, &request) == 0 ? 0 : errno;
+      const uint32_t g_index = request.error_idx;
+      ::close(fd);
+      std::printf("  a control of another class: S_EXT_CTRLS %s, error_idx %u of 2; TRY_EXT_CTRLS %s, error_idx %u; "
+                  "G_EXT_CTRLS %s, error_idx %u\n", ErrnoName(s_result).c_str(), s_index,
+                  ErrnoName(try_result).c_str(), try_index, ErrnoName(g_result).c_str(), g_index);
+      if (s_result != EINVAL || s_index != 2) return std::string("S_EXT_CTRLS: not EINVAL with error_idx = count");
+      if (try_result != EINVAL || try_index != 1) return std::string("TRY_EXT_CTRLS: not EINVAL with error_idx 1");
+      if (g_result != EINVAL || g_index != 2) return std::string("G_EXT_CTRLS: not EINVAL with error_idx = count");
+    }
+    V4l2CameraOptions options = Options(path, "GREY");
+    options.gain = 37;
+    V4l2Camera camera(options, nullptr, nullptr);
+    std::string why;
+    for (const V4l2ControlResult& c : camera.controls()) {
+      std::printf("  %s = %d: %s, reads %d\n", c.name.c_str(), c.requested,
+                  c.status == V4l2ControlResult::Status::kSet        ? "set"
+                  : c.status == V4l2ControlResult::Status::kAdjusted ? "adjusted"
+                  : c.status == V4l2ControlResult::Status::kMissing  ? "missing"
+                                                                     : ("failed: " + c.error).c_str(),
+                  c.actual);
+      if (c.id == V4L2_CID_GAIN && (c.status != V4l2ControlResult::Status::kSet || c.actual != 37)) {
+        why = "gain not set to 37 and read back";
+      }
+      if (c.id == V4L2_CID_AUTOGAIN && c.status != V4l2ControlResult::Status::kSet) why = "auto gain not switched off";
+      if (c.id == V4L2_CID_EXPOSURE_ABSOLUTE && c.status != V4l2ControlResult::Status::kMissing) {
+        why = "exposure not reported missing";
+      }
+    }
+    if (camera.Info().gain != 37) why = "Info().gain is not the read-back 37";
+    camera.Next();
+    return why;
+  });
 
   Check("error-flagged buffer skipped", [&]() -> std::string {
     V4l2Camera camera(Options(path, "GREY"), nullptr, nullptr);
@@ -366,7 +438,8 @@ int main(int argc, char** argv) {
     if (!WaitForV4l2Device(io, clock, path, 10000)) return std::string("not back within 10 s after closing");
     V4l2Camera again(Options(path, "GREY"), nullptr, nullptr);
     for (int i = 0; i < 4; ++i) again.Next();
-    std::printf("  back: %s streams %dx%d again\n", path.c_str(), again.format().width, again.format().height);
+    std::printf("  back: %s (-> %s) streams %dx%d again\n", path.c_str(), io.ResolveLink(path).c_str(),
+                again.format().width, again.format().height);
     return std::string();
   });
 
