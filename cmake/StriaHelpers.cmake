@@ -2,8 +2,10 @@
 #
 #   stria_add_library(NAME SRCS a.cc b.cc PUBLIC_LINK_LIBS ... PRIVATE_LINK_LIBS ...)
 #     builds the static library stria_<NAME> from src/<NAME>; headers are included as "<module>/<file>.h".
-#   stria_add_test(MODULE NAME SRCS a_test.cc LINK_LIBS ...)
-#     builds a GoogleTest binary and registers it with CTest as <MODULE>/<NAME>.
+#   stria_add_test(MODULE NAME SRCS a_test.cc LINK_LIBS ... [RELEASE_ONLY])
+#     builds a GoogleTest binary and registers it with CTest as <MODULE>/<NAME>. RELEASE_ONLY leaves the test out
+#     of sanitizer builds (STRIA_SANITIZE): for accuracy suites whose full-size scans take many minutes there and
+#     whose code runs under the sanitizers in smaller tests; the CMakeLists line that sets it says which.
 
 set(STRIA_WARNING_FLAGS -Wall -Wextra -Wpedantic -Wshadow -Wnon-virtual-dtor -Wcast-align
     -Woverloaded-virtual -Wnull-dereference -Wdouble-promotion -Wformat=2 -Wimplicit-fallthrough)
@@ -35,7 +37,10 @@ function(stria_add_test)
   if(NOT STRIA_BUILD_TESTS)
     return()
   endif()
-  cmake_parse_arguments(ARG "" "MODULE;NAME" "SRCS;LINK_LIBS" ${ARGN})
+  cmake_parse_arguments(ARG "RELEASE_ONLY" "MODULE;NAME" "SRCS;LINK_LIBS" ${ARGN})
+  if(ARG_RELEASE_ONLY AND STRIA_SANITIZE)
+    return()
+  endif()
   set(target test_${ARG_MODULE}_${ARG_NAME})
   add_executable(${target} ${ARG_SRCS})
   target_link_libraries(${target} PRIVATE ${ARG_LINK_LIBS} stria_test_main GTest::gtest GTest::gmock)

@@ -21,9 +21,11 @@ target_sources(stria_capture PRIVATE display_projector.cc)
 target_link_libraries(stria_capture PRIVATE PkgConfig::PROJECTOR_X11)
 stria_add_test(MODULE capture NAME display_projector_test SRCS display_projector_test.cc
                LINK_LIBS stria_capture PkgConfig::PROJECTOR_X11 opencv_core)
+# The QEMU guests test the kernel's side of V4L2 and USB; the same Stria code runs under the sanitizers against
+# the fake device and transport, so sanitizer builds leave them out.
 # The QEMU USB gadget test: a guest with dummy_hcd + f_hid posing as 0451:6401, the state model behind it and the
 # real libusb transport in front (qemu/run-usb-gadget-test; skipped with the reason when qemu or the kernel is absent).
-if(STRIA_BUILD_TESTS)
+if(STRIA_BUILD_TESTS AND NOT STRIA_SANITIZE)
   foreach(program dlpc350_gadget_responder dlpc350_gadget_check)
     add_executable(${program} qemu/${program}.cc)
     target_link_libraries(${program} PRIVATE stria_capture)
@@ -50,7 +52,7 @@ stria_add_test(MODULE capture NAME v4l2_output_projector_test SRCS v4l2_output_p
                LINK_LIBS stria_capture)
 # The QEMU vivid test: the real V4l2Camera against the kernel's vivid driver in a guest (qemu/run-vivid-test;
 # skipped with the reason when qemu or the kernel is absent).
-if(STRIA_BUILD_TESTS)
+if(STRIA_BUILD_TESTS AND NOT STRIA_SANITIZE)
   add_executable(vivid_check qemu/vivid_check.cc)
   target_link_libraries(vivid_check PRIVATE stria_pipeline stria_decode stria_capture)
   target_link_options(vivid_check PRIVATE -Wl,--as-needed)

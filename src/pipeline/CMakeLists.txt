@@ -3,7 +3,9 @@ stria_add_library(pipeline
   PUBLIC_LINK_LIBS stria_triangulate stria_decode stria_sim stria_capture stria_geometry stria_util
   PRIVATE_LINK_LIBS opencv_imgproc)
 
-stria_add_test(MODULE pipeline NAME reconstruct_test SRCS reconstruct_test.cc LINK_LIBS stria_pipeline)
+# The per-scene accuracy suite (nine full-size scans): Release only (three minutes under the sanitizers; the same
+# code runs there in e2e/cli_test and e2e/kamino_test).
+stria_add_test(MODULE pipeline NAME reconstruct_test SRCS reconstruct_test.cc LINK_LIBS stria_pipeline RELEASE_ONLY)
 stria_add_test(MODULE pipeline NAME reconstruct_colour_test SRCS reconstruct_colour_test.cc LINK_LIBS stria_pipeline)
 stria_add_test(MODULE pipeline NAME multiview_test SRCS multiview_test.cc LINK_LIBS stria_pipeline)
 # stria carve: the carve of a multi-view session (docs/carving.md).
