@@ -16,17 +16,14 @@
 
 #include <gtest/gtest.h>
 
+#include "calib/turntable_axis.h"
 #include "geometry/calibration.h"
 #include "sim/sim_rig.h"
 #include "util/test_util.h"
+#include "stria_runner.h"
 
 namespace stria {
 namespace {
-
-std::string StriaBinary() {
-  const char* dir = std::getenv("STRIA_BINARY_DIR");
-  return std::string(dir != nullptr ? dir : ".") + "/tools/stria";
-}
 
 // A child process on a pseudo-terminal: its output is collected, its prompts answered.
 class Terminal {
@@ -88,12 +85,6 @@ class Terminal {
   std::string transcript_;
 };
 
-size_t Count(const std::string& text, const std::string& what) {
-  size_t n = 0;
-  for (size_t at = text.find(what); at != std::string::npos; at = text.find(what, at + 1)) ++n;
-  return n;
-}
-
 // 9 poses offered: 8 accepted, pose 3 rejected, pose 5 retaken before accepting it; solve, write. The file must
 // read back and match the truth: focal lengths within 0.3 %, principal points within 5 px, each within 3 of the
 // sigmas the file reports, projector_from_camera within 0.2 deg and 1 mm (8 poses of a 640x512 camera, 1 % sensor
@@ -137,7 +128,7 @@ TEST(CalibrateWizard, OperatorOnAPseudoTerminal) {
   terminal.Type("w");
   EXPECT_EQ(terminal.Wait(), 0) << terminal.transcript();
   const std::string& all = terminal.transcript();
-  EXPECT_EQ(Count(all, "rejected\r\n"), 1u) << all;
+  EXPECT_EQ(CountOccurrences(all, "rejected\r\n"), 1u) << all;
   EXPECT_NE(all.find("accepted (8 poses)"), std::string::npos) << all;
   EXPECT_NE(all.find("calibration written to " + out), std::string::npos) << all;
 
@@ -168,6 +159,49 @@ TEST(CalibrateWizard, OperatorOnAPseudoTerminal) {
               read.rms_stereo_px);
 }
 
+// A ChArUco board in the wizard: each pose is found from its markers, its tilt is measured from the corners' ids,
+// the coverage map fills, and the file names the board. 4 poses (3 under the sanitizers) accepted, solved,
+// written; the focal lengths within 0.5 % of the truth and within 3 of the file's sigmas.
+TEST(CalibrateWizard, CharucoBoardOnAPseudoTerminal) {
+  const std::string folder = MakeTestFolder();
+  const std::string out = folder + "/rig.yaml";
+  // Under the sanitizers 3 poses (measured in Release: fx 0.27 % off, 0.9 sigma), the same asserts.
+  const int poses = kSanitizedBuild ? 3 : 4;
+  Terminal terminal({StriaBinary(), "calibrate", "--rig", "sim", "--scale", "0.5", "--poses", std::to_string(poses),
+                     "--seed", "5",
+                     "--supersampling", "2", "--no-cross-validation", "--min-views", "3", "--board",
+                     "charuco:10x8:20:15:DICT_4X4_50", "--out", out});
+  ASSERT_TRUE(terminal.started());
+  std::string screen = terminal.UntilPrompt();
+  ASSERT_NE(screen.find("board charuco 10x8 squares, 20 mm squares, 15 mm markers, DICT_4X4_50"), std::string::npos)
+      << screen;
+  for (int pose = 1; pose <= poses; ++pose) {
+    ASSERT_NE(screen.find("simulated pose " + std::to_string(pose) + ": board found"), std::string::npos)
+        << "pose " << pose << ":\n" << terminal.transcript();
+    ASSERT_NE(screen.find("  tilt:"), std::string::npos) << screen;
+    ASSERT_NE(screen.find("coverage (poses per cell"), std::string::npos) << screen;
+    terminal.Type("a");
+    screen = terminal.UntilPrompt();
+  }
+  ASSERT_NE(screen.find("no more poses"), std::string::npos) << screen;
+  terminal.Type("s");
+  screen = terminal.UntilPrompt();
+  ASSERT_NE(screen.find("solving with " + std::to_string(poses) + " poses"), std::string::npos) << screen;
+  terminal.Type("w");
+  EXPECT_EQ(terminal.Wait(), 0) << terminal.transcript();
+  EXPECT_EQ(CountOccurrences(terminal.transcript(), "accepted ("), static_cast<size_t>(poses)) << terminal.transcript();
+  const RigCalibration read = ReadCalibration(out);
+  EXPECT_EQ(read.run.board, "charuco 10x8 squares, 20 mm squares, 15 mm markers, DICT_4X4_50");
+  const RigCalibration truth = ScaledSimCalibration(0.5);
+  EXPECT_NEAR(read.camera.fx, truth.camera.fx, 0.005 * truth.camera.fx);
+  EXPECT_NEAR(read.camera.fx, truth.camera.fx, 3 * read.run.camera_sigma[0]);
+  EXPECT_NEAR(read.projector.fx, truth.projector.fx, 0.005 * truth.projector.fx);
+  EXPECT_NEAR(read.projector.fx, truth.projector.fx, 3 * read.run.projector_sigma[0]);
+  std::printf("charuco wizard: fx %.3f (true %.3f, sigma %.3f), projector fx %.3f (true %.3f, sigma %.3f)\n",
+              read.camera.fx, truth.camera.fx, read.run.camera_sigma[0], read.projector.fx, truth.projector.fx,
+              read.run.projector_sigma[0]);
+}
+
 // Solving too early says what is missing; quitting writes nothing.
 TEST(CalibrateWizard, TooFewPosesThenQuit) {
   const std::string folder = MakeTestFolder();
@@ -187,6 +221,64 @@ TEST(CalibrateWizard, TooFewPosesThenQuit) {
   EXPECT_EQ(terminal.Wait(), 1) << terminal.transcript();
   EXPECT_NE(terminal.transcript().find("quit: nothing written"), std::string::npos);
   EXPECT_FALSE(std::filesystem::exists(out));
+}
+
+// The turntable-axis step after the calibration (--turntable): the wizard solves from 4 poses, writes, then offers
+// the step; the board is rendered on the simulated turntable, the axis fitted with the calibration just written,
+// and applied to the session typed at the prompt (here the board session itself). Against the simulator's true
+// axis (the step's default, through (0, 0, 500) along (0, -1, -0.4)), with a calibration from 4 poses only.
+TEST(CalibrateWizard, TurntableAxisStepAfterTheCalibration) {
+  const std::string folder = MakeTestFolder();
+  const std::string out = folder + "/rig.yaml";
+  Terminal terminal({StriaBinary(), "calibrate", "--rig", "sim", "--scale", "0.5", "--poses", "4", "--supersampling",
+                     "1", "--no-cross-validation", "--board", "9x7", "--square", "20", "--out", out, "--turntable"});
+  ASSERT_TRUE(terminal.started());
+  std::string screen = terminal.UntilPrompt();
+  for (int pose = 1; pose <= 4; ++pose) {
+    ASSERT_NE(screen.find("simulated pose " + std::to_string(pose) + ": board found"), std::string::npos) << screen;
+    terminal.Type("a");
+    screen = terminal.UntilPrompt();
+  }
+  terminal.Type("s");
+  screen = terminal.UntilPrompt();
+  ASSERT_NE(screen.find("[w]rite [c]ontinue capturing [q]uit > "), std::string::npos) << screen;
+  terminal.Type("w");
+  screen = terminal.UntilPrompt();
+  ASSERT_NE(screen.find("calibration written to " + out), std::string::npos) << screen;
+  ASSERT_NE(screen.find("[t]urntable axis step [f]inish > "), std::string::npos) << screen;
+  terminal.Type("t");
+  screen = terminal.UntilPrompt();
+  ASSERT_NE(screen.find("scan session to write the axis into (empty: none) > "), std::string::npos) << screen;
+  const std::string board_session = folder + "/rig_report/turntable_board";
+  terminal.Type(board_session);
+  EXPECT_EQ(terminal.Wait(), 0) << terminal.transcript();
+  const std::string& all = terminal.transcript();
+  EXPECT_NE(all.find("-- turntable axis: the board on the simulated turntable --"), std::string::npos) << all;
+  EXPECT_NE(all.find("turntable axis from 9 of 9 views"), std::string::npos) << all;
+  const std::string axis_file = folder + "/rig_turntable_axis.yaml";
+  EXPECT_NE(all.find("axis written to " + axis_file), std::string::npos) << all;
+  EXPECT_NE(all.find("the axis is now the turntable of " + board_session + "/session.yaml"), std::string::npos)
+      << all;
+  const TurntableAxis fit = ReadTurntableAxisFile(axis_file);
+  const TurntableAxis truth = ReadTurntableAxisFile(board_session + "/ground_truth/turntable_axis.yaml");
+  const double direction_deg =
+      std::acos(std::min(1.0, fit.direction.normalized().dot(truth.direction.normalized()))) * 180 / M_PI;
+  const Eigen::Vector3d u = truth.direction.normalized();
+  const Eigen::Vector3d off = fit.point_mm - truth.point_mm;
+  const double point_mm = (off - off.dot(u) * u).norm();
+  std::printf("wizard turntable step: direction %.4f deg, point %.4f mm across the axis from the truth\n",
+              direction_deg, point_mm);
+  // The step is `stria calibrate-turntable` with the calibration just written: the same fit, to the last digit.
+  const TurntableAxisFit direct =
+      CalibrateTurntableAxis(board_session, ReadCalibration(out), ChessboardSpec(), TurntableAxisOptions());
+  EXPECT_LT((direct.axis.point_mm - fit.point_mm).norm(), 1e-6);
+  EXPECT_LT((direct.axis.direction.normalized() - fit.direction.normalized()).norm(), 1e-9);
+  // Against the truth the calibration from 4 poses dominates (its scale error moves the axis point along the
+  // view; with the exact calibration the step is within 0.08 mm: wizard/turntable_step_test).
+  EXPECT_LT(direction_deg, 0.5);
+  EXPECT_LT(point_mm, 4.0);
+  const TurntableAxis applied = ReadTurntableAxisFile(board_session + "/session.yaml");
+  EXPECT_LT((applied.point_mm - fit.point_mm).norm(), 1e-6);
 }
 
 }  // namespace

@@ -2,11 +2,8 @@
 // them, on the simulated rig scaled by 0.5 (640x512 camera, 512x384 projector): poses partly out of the camera's
 // view are used, the file holds the board, and the calibration matches the rig's truth within the file's own
 // sigmas. Bad ChArUco input gives exit status 2 and a message naming the flag or the session.
-#include <sys/wait.h>
-
 #include <cmath>
 #include <cstdio>
-#include <cstdlib>
 #include <filesystem>
 #include <string>
 
@@ -15,6 +12,7 @@
 #include "geometry/calibration.h"
 #include "sim/sim_rig.h"
 #include "util/test_util.h"
+#include "stria_runner.h"
 
 namespace stria {
 namespace {
@@ -27,36 +25,11 @@ constexpr int kPoses = 8;
 constexpr int kPartialPoses = 2;
 constexpr const char* kBoard = "charuco:10x8:20:15:DICT_4X4_50";
 
-struct RunResult {
-  int status = -1;
-  std::string output;  // stdout and stderr
-};
-
-RunResult RunStria(const std::string& arguments) {
-  const char* dir = std::getenv("STRIA_BINARY_DIR");
-  const std::string command = std::string(dir != nullptr ? dir : ".") + "/tools/stria " + arguments + " 2>&1";
-  RunResult result;
-  FILE* pipe = popen(command.c_str(), "r");
-  if (pipe == nullptr) return result;
-  char buffer[4096];
-  size_t n = 0;
-  while ((n = fread(buffer, 1, sizeof(buffer), pipe)) > 0) result.output.append(buffer, n);
-  const int status = pclose(pipe);
-  result.status = WIFEXITED(status) ? WEXITSTATUS(status) : -1;
-  return result;
-}
-
-size_t Count(const std::string& text, const std::string& what) {
-  size_t count = 0;
-  for (size_t at = text.find(what); at != std::string::npos; at = text.find(what, at + 1)) ++count;
-  return count;
-}
-
 TEST(CharucoCli, SimulateAndCalibrateWithPartialViews) {
   const std::string folder = MakeTestFolder();
   const std::string session = folder + "/poses";
   const std::string out = folder + "/rig.yaml";
-  RunResult result = RunStria("simulate --scene board --board " + std::string(kBoard) + " --poses " +
+  StriaRun result = RunStria("simulate --scene board --board " + std::string(kBoard) + " --poses " +
                               std::to_string(kPoses) + " --partial-poses " + std::to_string(kPartialPoses) +
                               " --rig-scale 0.5 --supersampling 2 --noise 0.01 --out " + session);
   ASSERT_EQ(result.status, 0) << result.output;
@@ -65,8 +38,8 @@ TEST(CharucoCli, SimulateAndCalibrateWithPartialViews) {
   ASSERT_EQ(result.status, 0) << result.output;
   std::printf("%s", result.output.c_str());
   // Every pose used; the partial ones with fewer corners than the board's 63.
-  EXPECT_EQ(Count(result.output, ": ok, "), static_cast<size_t>(kPoses)) << result.output;
-  EXPECT_EQ(Count(result.output, "(63 of 63 board corners seen)"), static_cast<size_t>(kPoses - kPartialPoses))
+  EXPECT_EQ(CountOccurrences(result.output, ": ok, "), static_cast<size_t>(kPoses)) << result.output;
+  EXPECT_EQ(CountOccurrences(result.output, "(63 of 63 board corners seen)"), static_cast<size_t>(kPoses - kPartialPoses))
       << result.output;
 
   const RigCalibration read = ReadCalibration(out);
@@ -111,7 +84,7 @@ TEST(CharucoCli, SimulateAndCalibrateWithPartialViews) {
 
 TEST(CharucoCli, BadBoardFlagsNameTheFlag) {
   const std::string folder = MakeTestFolder();
-  RunResult result = RunStria("calibrate --session " + folder + " --board charuco:10x8:20:15:DICT_FOO --out " +
+  StriaRun result = RunStria("calibrate --session " + folder + " --board charuco:10x8:20:15:DICT_FOO --out " +
                               folder + "/rig.yaml --non-interactive");
   EXPECT_EQ(result.status, 2) << result.output;
   EXPECT_NE(result.output.find("stria calibrate --board/--square: dictionary = DICT_FOO; must be one of"),

@@ -1,10 +1,7 @@
 // The stria binary end to end, as an operator runs it: simulate, reconstruct, import, patterns, and the errors
 // it gives for bad input (exit status 2 and a message naming the file).
-#include <sys/wait.h>
-
 #include <cmath>
 #include <cstdio>
-#include <cstdlib>
 #include <filesystem>
 #include <string>
 
@@ -14,35 +11,13 @@
 
 #include "util/file_util.h"
 #include "util/test_util.h"
+#include "stria_runner.h"
 
 namespace stria {
 namespace {
 
 namespace fs = std::filesystem;
 using testing::HasSubstr;
-
-struct RunResult {
-  int status = -1;
-  std::string output;  // stdout and stderr
-};
-
-std::string StriaBinary() {
-  const char* dir = std::getenv("STRIA_BINARY_DIR");
-  return std::string(dir != nullptr ? dir : ".") + "/tools/stria";
-}
-
-RunResult RunStria(const std::string& arguments) {
-  const std::string command = StriaBinary() + " " + arguments + " 2>&1";
-  RunResult result;
-  FILE* pipe = popen(command.c_str(), "r");
-  if (pipe == nullptr) return result;
-  char buffer[4096];
-  size_t n = 0;
-  while ((n = fread(buffer, 1, sizeof(buffer), pipe)) > 0) result.output.append(buffer, n);
-  const int status = pclose(pipe);
-  result.status = WIFEXITED(status) ? WEXITSTATUS(status) : -1;
-  return result;
-}
 
 double ReportNumber(const std::string& report_path, const std::string& key) {
   cv::FileStorage file(report_path, cv::FileStorage::READ | cv::FileStorage::FORMAT_JSON);
@@ -55,24 +30,24 @@ double ReportNumber(const std::string& report_path, const std::string& key) {
 TEST(CliTest, EveryCommandHelpOpensWithAWorkingExample) {
   for (const char* command : {"simulate", "reconstruct", "patterns", "import", "calibration import", "record",
                               "devices"}) {
-    const RunResult result = RunStria(std::string(command) + " --help");
+    const StriaRun result = RunStria(std::string(command) + " --help");
     EXPECT_EQ(result.status, 0) << command << ":\n" << result.output;
     EXPECT_THAT(result.output, HasSubstr("Example")) << command;
     EXPECT_THAT(result.output, HasSubstr("stria ")) << command;
   }
-  const RunResult usage = RunStria("");
+  const StriaRun usage = RunStria("");
   EXPECT_EQ(usage.status, 1);
   EXPECT_THAT(usage.output, HasSubstr("stria simulate --scene plane"));
 }
 
 // `stria devices` lists every kind of device, saying "none" plainly where there is none (as on CI machines).
 TEST(CliTest, DevicesListsEachKind) {
-  const RunResult result = RunStria("devices");
+  const StriaRun result = RunStria("devices");
   EXPECT_EQ(result.status, 0) << result.output;
   EXPECT_THAT(result.output, HasSubstr("Cameras (V4L2):"));
   EXPECT_THAT(result.output, HasSubstr("Display outputs (XRandR):"));
   EXPECT_THAT(result.output, HasSubstr("USB projectors (DLP LightCrafter 4500, 0451:6401):"));
-  const RunResult latency = RunStria("devices --measure-latency");
+  const StriaRun latency = RunStria("devices --measure-latency");
   EXPECT_EQ(latency.status, 2);
   EXPECT_THAT(latency.output, HasSubstr("needs the station. Add --rig station.yaml"));
 }
@@ -80,7 +55,7 @@ TEST(CliTest, DevicesListsEachKind) {
 TEST(CliTest, SimulateThenReconstructAPlaneMeetsTheAccuracyTargets) {
   const std::string folder = MakeTestFolder();
   const std::string session = folder + "/plane";
-  RunResult result = RunStria("simulate --scene plane --out " + session);
+  StriaRun result = RunStria("simulate --scene plane --out " + session);
   ASSERT_EQ(result.status, 0) << result.output;
   result = RunStria("reconstruct " + session + " --out " + session + "/reconstruction --fit-plane");
   ASSERT_EQ(result.status, 0) << result.output;
@@ -99,7 +74,7 @@ TEST(CliTest, SimulateThenReconstructAPlaneMeetsTheAccuracyTargets) {
 
 TEST(CliTest, BadInputGivesExitTwoAndNamesTheFile) {
   const std::string folder = MakeTestFolder();
-  RunResult result = RunStria("reconstruct " + folder + "/no-such-session --out " + folder + "/out");
+  StriaRun result = RunStria("reconstruct " + folder + "/no-such-session --out " + folder + "/out");
   EXPECT_EQ(result.status, 2) << result.output;
   EXPECT_THAT(result.output, HasSubstr("no-such-session"));
 
@@ -123,7 +98,7 @@ TEST(CliTest, BadInputGivesExitTwoAndNamesTheFile) {
 
 TEST(CliTest, PatternsWritesTheSequenceForAnyProjectorSize) {
   const std::string folder = MakeTestFolder() + "/patterns";
-  const RunResult result = RunStria("patterns --projector 912x1140 --out " + folder);
+  const StriaRun result = RunStria("patterns --projector 912x1140 --out " + folder);
   ASSERT_EQ(result.status, 0) << result.output;
   // 912 columns need 10 bits, 1140 rows 11: (10 + 11) * 2 + white + black.
   EXPECT_EQ(ListFiles(folder, {".png"}).size(), 44u);
@@ -134,7 +109,7 @@ TEST(CliTest, PatternsWritesTheSequenceForAnyProjectorSize) {
 TEST(CliTest, ImportedPatternImagesReplayAsASessionWithoutCopying) {
   // The projector's own images, written in OpenCV order, stand in for a perfect camera looking at it.
   const std::string folder = MakeTestFolder();
-  RunResult result = RunStria("patterns --projector 64x48 --order opencv --out " + folder + "/images");
+  StriaRun result = RunStria("patterns --projector 64x48 --order opencv --out " + folder + "/images");
   ASSERT_EQ(result.status, 0) << result.output;
   result = RunStria("import --from opencv-graycode --images " + folder + "/images --projector 64x48 --out " + folder +
                "/session");
@@ -152,7 +127,7 @@ TEST(CliTest, ImportedPatternImagesReplayAsASessionWithoutCopying) {
 // stria calibrate on a recorded session: bad input names the folder or the flag, and nothing is written.
 TEST(CliTest, CalibrateSessionBadInput) {
   const std::string folder = MakeTestFolder();
-  RunResult result = RunStria("calibrate --session " + folder + "/none --board 9x7 --square 20 --out " + folder +
+  StriaRun result = RunStria("calibrate --session " + folder + "/none --board 9x7 --square 20 --out " + folder +
                               "/rig.yaml --non-interactive");
   EXPECT_EQ(result.status, 2) << result.output;
   EXPECT_THAT(result.output, HasSubstr(folder + "/none"));

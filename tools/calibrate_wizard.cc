@@ -1,8 +1,8 @@
 // stria calibrate: the calibration wizard's terminal front end (src/wizard/wizard.h holds the steps). Interactive
 // on a terminal: one line per answer, the first letter counts ([a]ccept [r]eject [d]o again [s]olve [q]uit).
 // With --non-interactive (or when stdin is not a terminal) the same steps run without questions: every usable pose
-// is accepted, then it solves, reports and writes. `stria calibrate --session S --non-interactive` without --rig
-// stays with cmd_calibrate.cc (CalibrateSession); everything else comes here (WantsCalibrateWizard).
+// is accepted, then it solves, reports and writes. The flags are parsed once in cmd_calibrate.cc (CalibrateArgs);
+// `stria calibrate --session S --non-interactive` without --rig stays there (CalibrateSession).
 #include <unistd.h>
 
 #include <cctype>
@@ -13,15 +13,16 @@
 #include <string>
 
 #include "calib/board_detect.h"
+#include "calibrate_args.h"
 #include "capture/station.h"
-#include "commands.h"
-#include "flags.h"
+#include "geometry/calibration.h"
 #include "pipeline/record.h"
 #include "sim/sim_rig.h"
 #include "util/error.h"
 #include "util/logging.h"
 #include "wizard/pose_source.h"
 #include "wizard/response.h"
+#include "wizard/turntable_step.h"
 #include "wizard/wizard.h"
 
 namespace stria {
@@ -89,70 +90,64 @@ void MeasureResponseAndLatency(const std::string& path, double margin_ms) {
   std::printf("stored in %s\n", path.c_str());
 }
 
-}  // namespace
-
-bool WantsCalibrateWizard(int argc, char** argv) {
-  bool non_interactive = false, rig = false, help = false;
-  for (int i = 2; i < argc; ++i) {
-    const std::string arg = argv[i];
-    non_interactive = non_interactive || arg == "--non-interactive" || arg == "--non-interactive=true";
-    rig = rig || arg == "--rig" || arg.rfind("--rig=", 0) == 0;
-    help = help || arg == "--help" || arg == "-h";
+// The turntable-axis step after the calibration (src/wizard/turntable_step.h): the board views replayed from
+// --turntable-session, or rendered on the simulated turntable (--rig sim); the axis written and applied.
+void RunTurntableAxisStep(const CalibrateArgs& args, const SimPoseSourceOptions& sim, const std::string& report,
+                          const RigCalibration& calibration, bool interactive) {
+  const bool simulated = args.turntable_session.empty();
+  if (simulated && !args.rig.empty() && args.rig != "sim") {
+    ThrowInputError("stria calibrate --turntable", "recording the board on a station's turntable is not built yet",
+                    "Record the board views with stria record (one view per angle) and pass --turntable-session");
   }
-  return help || rig || !non_interactive;
+  if (simulated && !args.session.empty()) {
+    ThrowInputError("stria calibrate --turntable", "the poses came from a recorded session, so there is no "
+                    "simulated turntable to render the board on",
+                    "Pass the recorded board-on-turntable session with --turntable-session");
+  }
+  const std::string source =
+      simulated ? std::string("the board on the simulated turntable") : "board views from " + args.turntable_session;
+  Print("-- turntable axis: " + source + " --\n");
+  TurntableStepOptions options;
+  options.board = sim.board;
+  options.session = args.turntable_session;
+  options.sim_scale = sim.scale;
+  options.sim_noise_sigma = sim.noise_sigma;
+  options.sim_seed = sim.seed;
+  std::string axis_out = args.turntable_out;
+  if (axis_out.empty()) {
+    axis_out = args.out.size() > 5 && args.out.substr(args.out.size() - 5) == ".yaml"
+                   ? args.out.substr(0, args.out.size() - 5)
+                   : args.out;
+    axis_out += "_turntable_axis.yaml";
+  }
+  std::string apply = args.turntable_apply;
+  if (apply.empty() && interactive) {
+    std::printf("scan session to write the axis into (empty: none) > ");
+    std::fflush(stdout);
+    std::getline(std::cin, apply);
+    while (!apply.empty() && (apply.back() == ' ' || apply.back() == '\r')) apply.pop_back();
+  }
+  const TurntableStepResult result = RunTurntableStep(calibration, options, report, axis_out, apply);
+  Print(result.fit.BriefReport() + "\naxis written to " + result.axis_file + "\n");
+  if (!result.applied_to.empty()) Print("the axis is now the turntable of " + result.applied_to + "/session.yaml\n");
 }
 
-int RunCalibrateWizard(int argc, char** argv) {
-  std::string session, rig = "sim", board_text = "9x7", out, report, record_out;
-  double square_mm = 20, latency_margin_ms = 10;
-  bool non_interactive = false, measure_response = false, overwrite = false, no_cross_validation = false;
-  SimPoseSourceOptions sim;
-  FlagParser flags("calibrate",
-                   "stria calibrate: calibrate the camera and the projector from board poses, guided.\n\n"
-                   "Example (the simulated rig, interactive on a terminal):\n"
-                   "  stria calibrate --rig sim --board 9x7 --square 20 --out rig.yaml\n"
-                   "Example (a recorded calibration session, no questions):\n"
-                   "  stria calibrate --session poses --board 9x7 --square 20 --out rig.yaml --non-interactive\n"
-                   "Example (the station; also measures the projector response and latency into the file):\n"
-                   "  stria calibrate --rig config/station.sim.yaml --measure-response --record-out poses \\\n"
-                   "      --out rig.yaml\n\n"
-                   "Each pose is checked as it is captured (board found or why not, residuals, exposure, which\n"
-                   "image regions and tilts are still missing); answer a (accept), r (reject), d (do again: retake\n"
-                   "the same pose), s (solve) or q (quit). After solving: w (write the file and the full report),\n"
-                   "c (continue capturing) or q. The full report (PNG coverage maps and residual plots, views.csv)\n"
-                   "goes to --report, by default beside --out.");
-  flags.AddString("session", &session, "a recorded calibration session (Gray codes with columns and rows)");
-  flags.AddString("rig", &rig, "sim (the simulated rig) or a station file; ignored with --session");
-  flags.AddString("board", &board_text, "inner corners, cols x rows");
-  flags.AddDouble("square", &square_mm, "board square side, mm");
-  flags.AddString("out", &out, "calibration file to write (.yaml)");
-  flags.AddString("report", &report, "folder of the full report (default: <out without .yaml>_report)");
-  flags.AddBool("non-interactive", &non_interactive, "accept every usable pose, solve and write, no questions");
-  flags.AddInt("poses", &sim.max_poses, "poses the simulated rig offers; without questions, poses captured");
-  int seed = 7;
-  flags.AddInt("seed", &seed, "--rig sim: seed of the poses and the noise");
-  flags.AddDouble("noise", &sim.noise_sigma, "--rig sim: sensor noise, fraction of full scale");
-  flags.AddDouble("scale", &sim.scale, "--rig sim: image scale of the default rig (1 = 1280x1024 camera)");
-  flags.AddInt("supersampling", &sim.supersampling, "--rig sim: rays per pixel per axis");
-  flags.AddBool("no-cross-validation", &no_cross_validation, "skip leave-one-pose-out (faster)");
-  flags.AddBool("measure-response", &measure_response,
-                "station file: measure the response (gamma) and latency first and store them in it");
-  flags.AddDouble("latency-margin", &latency_margin_ms, "ms added to the measured p95 latency");
-  flags.AddString("record-out", &record_out, "station: session folder the poses are recorded into");
-  flags.AddBool("overwrite", &overwrite, "station: replace a session already in --record-out");
-  flags.Require("out");
-  if (!flags.Parse(argc, argv, 2)) return 0;
-  sim.seed = static_cast<uint64_t>(seed);
-  if (board_text.rfind("charuco", 0) == 0) {
-    ThrowInputError("stria calibrate --board", "the interactive wizard takes chessboards only so far",
-                    "Calibrate a recorded ChArUco session with --session DIR --non-interactive");
-  }
-  sim.board = ParseBoardSize(board_text, square_mm, "stria calibrate --board");
+}  // namespace
+
+int RunCalibrateWizard(const CalibrateArgs& args) {
+  const std::string& session = args.session;
+  const std::string rig = args.rig.empty() ? "sim" : args.rig;
+  const std::string& board_text = args.board;
+  const std::string& out = args.out;
+  const double square_mm = args.square_mm;
+  SimPoseSourceOptions sim = args.sim;
+  sim.board = ParseBoard(board_text, square_mm, "stria calibrate --board/--square");
+  std::string report = args.report;
   if (report.empty()) {
     report = out.size() > 5 && out.substr(out.size() - 5) == ".yaml" ? out.substr(0, out.size() - 5) : out;
     report += "_report";
   }
-  const bool interactive = !non_interactive && isatty(STDIN_FILENO);
+  const bool interactive = !args.non_interactive && isatty(STDIN_FILENO);
 
   std::unique_ptr<PoseSource> source;
   if (!session.empty()) {
@@ -160,21 +155,20 @@ int RunCalibrateWizard(int argc, char** argv) {
   } else if (rig == "sim") {
     source = std::make_unique<SimPoseSource>(sim);
   } else {
-    if (measure_response) MeasureResponseAndLatency(rig, latency_margin_ms);
-    if (record_out.empty()) {
+    if (args.measure_response) MeasureResponseAndLatency(rig, args.latency_margin_ms);
+    if (args.record_out.empty()) {
       ThrowInputError("stria calibrate --rig " + rig, "a station needs --record-out", "Name a folder for the poses");
     }
-    source = std::make_unique<StationPoseSource>(ReadStationConfig(rig), record_out, overwrite);
+    source = std::make_unique<StationPoseSource>(ReadStationConfig(rig), args.record_out, args.overwrite);
   }
-  if (measure_response && (rig == "sim" || !session.empty())) {
+  if (args.measure_response && (rig == "sim" || !session.empty())) {
     LogLine(LogLevel::kWarning, "--measure-response needs a station file (--rig station.yaml); skipped");
   }
   WizardOptions options;
   options.board = sim.board;
-  options.calibration.calibrate.cross_validation = !no_cross_validation;
+  options.calibration = args.options;
   CalibrationWizard wizard(options, source.get());
-  Print("== Stria calibration wizard ==\nposes from: " + source->Name() + "; board " + board_text + ", " +
-        std::to_string(square_mm) + " mm squares\n");
+  Print("== Stria calibration wizard ==\nposes from: " + source->Name() + "; board " + sim.board.Describe() + "\n");
 
   PoseFeedback feedback;
   int captures = 0;
@@ -245,6 +239,10 @@ int RunCalibrateWizard(int argc, char** argv) {
   wizard.WriteFullReport(report);
   wizard.WriteCalibrationFile(out);
   Print("full report: " + report + "\ncalibration written to " + out + "\n");
+  if (args.turntable || !args.turntable_session.empty()) {
+    const char key = interactive ? Ask("[t]urntable axis step [f]inish > ") : 't';
+    if (key == 't') RunTurntableAxisStep(args, sim, report, ReadCalibration(out), interactive);
+  }
   return 0;
 }
 

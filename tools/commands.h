@@ -10,10 +10,7 @@ int RunPatterns(int argc, char** argv);
 int RunImport(int argc, char** argv);
 int RunCalibration(int argc, char** argv);
 int RunCalibrate(int argc, char** argv);
-// The calibration wizard (tools/calibrate_wizard.cc): RunCalibrate hands over to it when WantsCalibrateWizard
-// (interactive use, --rig, or --help).
-int RunCalibrateWizard(int argc, char** argv);
-bool WantsCalibrateWizard(int argc, char** argv);
+// RunCalibrate parses every flag once and hands interactive use and --rig to the wizard (tools/calibrate_args.h).
 int RunRecord(int argc, char** argv);
 int RunDevices(int argc, char** argv);
 int RunCarve(int argc, char** argv);

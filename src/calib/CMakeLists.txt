@@ -7,11 +7,12 @@ stria_add_library(calib
 
 stria_add_test(MODULE calib NAME calibrate_test SRCS calibrate_test.cc LINK_LIBS stria_calib stria_sim opencv_imgproc)
 stria_add_test(MODULE calib NAME calibrate_session_test SRCS calibrate_session_test.cc LINK_LIBS stria_calib stria_sim opencv_imgproc)
-# The accuracy against the truth (20 poses, Monte Carlo, 20 rendered poses): Release only, tools/run-tests
-# excludes calib/.*accuracy_test from the sanitizer pass.
-stria_add_test(MODULE calib NAME calibrate_accuracy_test SRCS calibrate_accuracy_test.cc LINK_LIBS stria_calib stria_sim)
+# The accuracy against the truth (20 poses, Monte Carlo, 20 rendered poses): Release only (9 minutes under the
+# sanitizers; the same solver, decoder and corner code run there in calibrate_test and calibrate_session_test).
+stria_add_test(MODULE calib NAME calibrate_accuracy_test SRCS calibrate_accuracy_test.cc LINK_LIBS stria_calib stria_sim
+               RELEASE_ONLY)
 stria_add_test(MODULE calib NAME calibrate_session_accuracy_test SRCS calibrate_session_accuracy_test.cc
-               LINK_LIBS stria_calib stria_sim)
+               LINK_LIBS stria_calib stria_sim RELEASE_ONLY)
 stria_add_test(MODULE calib NAME kamino_calib_test SRCS kamino_calib_test.cc LINK_LIBS stria_calib stria_triangulate
                opencv_imgcodecs opencv_imgproc)
 if(STRIA_BUILD_TESTS)
@@ -22,3 +23,7 @@ stria_add_test(MODULE calib NAME charuco_board_test SRCS charuco_board_test.cc L
 target_sources(stria_calib PRIVATE turntable_axis.cc)
 target_link_libraries(stria_calib PRIVATE yaml-cpp)
 stria_add_test(MODULE calib NAME turntable_axis_test SRCS turntable_axis_test.cc LINK_LIBS stria_calib stria_sim opencv_imgproc)
+# The plane check (a plane scanned with recovered calibrations against the true one): Release only (a rendered scan
+# and three 20-pose dense solves; the same solver, decoder and triangulation run under the sanitizers elsewhere).
+stria_add_test(MODULE calib NAME calibrate_plane_accuracy_test SRCS calibrate_plane_accuracy_test.cc
+               LINK_LIBS stria_calib stria_sim stria_triangulate RELEASE_ONLY)

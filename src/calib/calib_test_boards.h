@@ -13,6 +13,7 @@
 #include "sim/board_session.h"
 #include "sim/sim_rig.h"
 #include "util/error.h"
+#include "util/test_util.h"
 
 namespace stria {
 
@@ -25,7 +26,9 @@ struct SyntheticBoards {
 // corners of the default (full-size) rig: with the full five-coefficient model free, the principal point is the
 // weakest parameter (it trades against p1, p2), and this is about the best-conditioned set of 20 poses that keeps
 // the board whole in both views.
-inline SyntheticBoards MakeSyntheticBoards(int poses, uint64_t seed) {
+// `rig` is the truth the poses are made for (default: the full-size rig).
+inline SyntheticBoards MakeSyntheticBoards(int poses, uint64_t seed,
+                                           const RigCalibration& rig = DefaultSimCalibration()) {
   SimSceneOptions scene;
   scene.name = "board";
   scene.board_cols = 15;
@@ -40,7 +43,7 @@ inline SyntheticBoards MakeSyntheticBoards(int poses, uint64_t seed) {
   options.poses = poses;
   options.seed = seed;
   SyntheticBoards s;
-  s.truth = RandomBoardPoses(DefaultSimCalibration(), scene, options);
+  s.truth = RandomBoardPoses(rig, scene, options);
   s.board.cols = s.truth.cols;
   s.board.rows = s.truth.rows;
   s.board.square_mm = s.truth.square_mm;
@@ -83,8 +86,10 @@ inline CalibrationData ObserveWithNoise(const SyntheticBoards& s, double noise_p
   return data;
 }
 
-// Poses of a 9x7 board of 20 mm squares for the rendered tests: the simulated rig scaled by `scale` (0.5: a
-// 640x512 camera and a 512x384 projector), 1 % sensor noise, supersampling 2, tilts 20 to 50 deg.
+// Poses of a board for the rendered tests (by default the 9x7 chessboard of 20 mm squares; a ChArUco board gets its
+// markers): the simulated rig scaled by `scale` (0.5: a 640x512 camera and a 512x384 projector), 1 % sensor noise,
+// `supersampling` rays per pixel per axis, tilts 20 to 50 deg; the last `partial_poses` poses partly out of the
+// camera's view (BoardPoseOptions::partial_poses).
 struct RenderedBoards {
   BoardTruth truth;
   ChessboardSpec board;
@@ -92,25 +97,38 @@ struct RenderedBoards {
   SimRigOptions rig_options;
 };
 
-inline RenderedBoards MakeRenderedBoards(int poses, uint64_t seed, double scale = 0.5) {
+inline ChessboardSpec NineBySevenBoard() {
+  ChessboardSpec board;
+  board.cols = 9;
+  board.rows = 7;
+  board.square_mm = 20;
+  return board;
+}
+
+inline RenderedBoards MakeRenderedBoards(int poses, uint64_t seed, double scale = 0.5,
+                                         const ChessboardSpec& board = NineBySevenBoard(), int partial_poses = 0,
+                                         int supersampling = 2) {
   RenderedBoards out;
+  out.board = board;
   out.rig_options.rig = ScaledSimCalibration(scale);
   out.rig_options.scene.name = "board";
-  out.rig_options.scene.board_cols = 9;
-  out.rig_options.scene.board_rows = 7;
-  out.rig_options.scene.board_square_mm = 20;
+  out.rig_options.scene.board_cols = board.cols;
+  out.rig_options.scene.board_rows = board.rows;
+  out.rig_options.scene.board_square_mm = board.square_mm;
+  if (board.kind == BoardKind::kCharuco) {
+    out.rig_options.scene.board_marker_mm = board.marker_mm;
+    out.rig_options.scene.board_dictionary = board.dictionary;
+  }
   out.rig_options.photometry.noise_sigma = 0.01;
-  out.rig_options.photometry.supersampling = 2;
+  out.rig_options.photometry.supersampling = supersampling;
   out.rig_options.seed = seed;
   BoardPoseOptions pose_options;
   pose_options.poses = poses;
+  pose_options.partial_poses = partial_poses;
   pose_options.seed = seed;
   pose_options.margin_px = 6;
   pose_options.max_tilt_deg = 50;
   out.truth = RandomBoardPoses(out.rig_options.rig, out.rig_options.scene, pose_options);
-  out.board.cols = 9;
-  out.board.rows = 7;
-  out.board.square_mm = 20;
   out.code.projector_width = out.rig_options.rig.projector.width;
   out.code.projector_height = out.rig_options.rig.projector.height;
   return out;

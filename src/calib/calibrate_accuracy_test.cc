@@ -84,13 +84,17 @@ TEST(Calibrate, TwentyPosesAtTenthPixelNoiseMeetTheIssueTolerances) {
 }
 
 TEST(Calibrate, MonteCarloSpreadMatchesTheReportedSigmas) {
-  const SyntheticBoards s = MakeSyntheticBoards(12, 5);
+  // 8 poses keep a trial cheap (about 0.18 s of CPU in Release); the ratio of spread to reported sigma does not
+  // depend on the pose count.
+  const SyntheticBoards s = MakeSyntheticBoards(8, 5);
   CalibrateOptions options;
   options.cross_validation = false;
   const CalibrationResult first = ObserveWithNoise(s, kNoisePx, TestRng()).Solve(options);
   ASSERT_TRUE(first.ok) << first.failure;
   options.uncertainty = false;
-  constexpr int kTrials = 50;
+  // n trials estimate a spread to 1 / sqrt(2 (n - 1)) (1 sigma); the issue's 20 % at 3 of those standard errors
+  // needs n >= 1 + (3 / 0.2)^2 / 2 = 113.5.
+  constexpr int kTrials = 120;
   // fx, cx of both devices and the baseline's x component.
   std::vector<std::array<double, 5>> samples;
   for (int trial = 0; trial < kTrials; ++trial) {
@@ -109,9 +113,8 @@ TEST(Calibrate, MonteCarloSpreadMatchesTheReportedSigmas) {
     const double spread = std::sqrt(squares / (kTrials - 1));
     std::cout << names[i] << ": Monte-Carlo sigma " << spread << ", reported " << reported[i] << " (ratio "
               << spread / reported[i] << ")\n";
-    // 50 trials estimate a sigma to about 10 % (1 / sqrt(2 (n - 1))); 20 % is the issue's bound, with margin
-    // for that sampling error: 30 %.
-    EXPECT_NEAR(spread / reported[i], 1.0, 0.3) << names[i];
+    // The issue's bound.
+    EXPECT_NEAR(spread / reported[i], 1.0, 0.2) << names[i];
   }
 }
 

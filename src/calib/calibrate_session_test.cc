@@ -15,6 +15,9 @@
 namespace stria {
 namespace {
 
+// Rays per pixel per axis: 1 under the sanitizers (4x fewer rays; these asserts hold there), else the fixture's 2.
+constexpr int kSupersampling = kSanitizedBuild ? 1 : 2;
+
 // Only the white frame of pose `view` rendered, standing in for every frame of the sequence: a pose whose board
 // is not found is left out before its codes are decoded, so the other frames are never read (and rendering one
 // frame instead of the whole sequence keeps the sanitizer pass short).
@@ -33,7 +36,7 @@ std::vector<cv::Mat> RenderWhiteFrameOnly(const RenderedBoards& poses, const Sim
 }
 
 TEST(CalibrateSession, BlurredHalfOutOfViewAndMissingBoardsGetReasons) {
-  RenderedBoards poses = MakeRenderedBoards(1, 4);
+  RenderedBoards poses = MakeRenderedBoards(1, 4, 0.5, NineBySevenBoard(), 0, kSupersampling);
   const SessionCalibrationOptions options;
   // Blurred: heavy camera defocus.
   SimRigOptions blurred = poses.rig_options;
@@ -64,19 +67,24 @@ TEST(CalibrateSession, BlurredHalfOutOfViewAndMissingBoardsGetReasons) {
 }
 
 TEST(CalibrateSession, SessionOnDiskCalibratesAndTooFewPosesSayWhy) {
-  RenderedBoards poses = MakeRenderedBoards(4, 8);
+  // Under the sanitizers 3 poses (rendering and decoding dominate there), the same asserts.
+  const int kPoses = kSanitizedBuild ? 3 : 4;
+  RenderedBoards poses = MakeRenderedBoards(kPoses, 8);
   const std::string folder = MakeTestFolder() + "/session";
   SimulateBoardSession(poses.rig_options, ToSpec(poses.code), poses.truth, folder);
   SessionCalibrationOptions options;
   options.calibrate.cross_validation = false;
   const SessionCalibration calibration = CalibrateSession(folder, poses.board, options);
   ASSERT_TRUE(calibration.result.ok) << calibration.result.failure;
-  EXPECT_EQ(calibration.poses.size(), 4u);
+  EXPECT_EQ(calibration.poses.size(), static_cast<size_t>(kPoses));
+  std::cout << "stereo RMS " << calibration.result.calibration.rms_stereo_px << " px from " << kPoses << " poses\n";
   EXPECT_LT(calibration.result.calibration.rms_stereo_px, 0.3);
-  // With 5 required poses the same session is too small, and the message says what is missing.
-  options.calibrate.min_views = 5;
+  // With one more pose required the same session is too small, and the message says what is missing.
+  options.calibrate.min_views = kPoses + 1;
   const std::string message = InputErrorText([&] { CalibrateSession(folder, poses.board, options); });
-  EXPECT_NE(message.find(folder + ": only 4 of 4 poses are usable, a calibration needs at least 5"),
+  const std::string n = std::to_string(kPoses);
+  EXPECT_NE(message.find(folder + ": only " + n + " of " + n + " poses are usable, a calibration needs at least " +
+                         std::to_string(kPoses + 1)),
             std::string::npos)
       << message;
 }

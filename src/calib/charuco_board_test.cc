@@ -8,6 +8,7 @@
 #include <gtest/gtest.h>
 #include <opencv2/imgproc.hpp>
 
+#include "calib/calib_test_boards.h"
 #include "calib/calibrate_session.h"
 #include "sim/board_session.h"
 #include "sim/sim_rig.h"
@@ -27,50 +28,16 @@ constexpr int kPartialPoses = 4;
 
 ChessboardSpec Board() { return ParseBoard("charuco:10x8:20:15:DICT_4X4_50", 0, "test"); }
 
-struct RenderedPoses {
-  BoardTruth truth;
-  ChessboardSpec board = Board();
-  GrayCodeOptions code;
-  SimRigOptions rig_options;
-};
-
-RenderedPoses MakePoses(int poses, int partial, uint64_t seed) {
-  RenderedPoses out;
-  out.rig_options.rig = ScaledSimCalibration(kScale);
-  out.rig_options.scene.name = "board";
-  out.rig_options.scene.board_cols = out.board.cols;
-  out.rig_options.scene.board_rows = out.board.rows;
-  out.rig_options.scene.board_square_mm = out.board.square_mm;
-  out.rig_options.scene.board_marker_mm = out.board.marker_mm;
-  out.rig_options.scene.board_dictionary = out.board.dictionary;
-  out.rig_options.photometry.noise_sigma = 0.01;
-  out.rig_options.photometry.supersampling = 2;
-  out.rig_options.seed = seed;
-  BoardPoseOptions pose_options;
-  pose_options.poses = poses;
-  pose_options.partial_poses = partial;
-  pose_options.seed = seed;
-  pose_options.margin_px = 6;
-  pose_options.max_tilt_deg = 50;
-  out.truth = RandomBoardPoses(out.rig_options.rig, out.rig_options.scene, pose_options);
-  out.code.projector_width = out.rig_options.rig.projector.width;
-  out.code.projector_height = out.rig_options.rig.projector.height;
-  return out;
+// The shared rendered-board fixture (calib_test_boards.h) with this file's ChArUco board and rig scale.
+RenderedBoards MakePoses(int poses, int partial, uint64_t seed) {
+  return MakeRenderedBoards(poses, seed, kScale, Board(), partial);
 }
 
-std::vector<cv::Mat> Render(const RenderedPoses& poses, int view) {
-  SimRigOptions pose_options = poses.rig_options;
-  pose_options.scene.camera_from_board = poses.truth.poses[view].camera_from_board;
-  const SimRig rig(pose_options);
-  std::vector<cv::Mat> frames;
-  const std::vector<GrayFrame> sequence = GrayCodeFrames(poses.code);
-  for (size_t i = 0; i < sequence.size(); ++i) {
-    frames.push_back(rig.Render(RenderGrayFrame(poses.code, sequence[i]), view * 1000 + static_cast<int>(i)));
-  }
-  return frames;
+std::vector<cv::Mat> Render(const RenderedBoards& poses, int view) {
+  return RenderBoardPose(poses, poses.rig_options, view);
 }
 
-cv::Mat RenderWhite(const RenderedPoses& poses, int view) {
+cv::Mat RenderWhite(const RenderedBoards& poses, int view) {
   SimRigOptions pose_options = poses.rig_options;
   pose_options.scene.camera_from_board = poses.truth.poses[view].camera_from_board;
   const cv::Mat white(poses.code.projector_height, poses.code.projector_width, CV_8UC1, cv::Scalar(255));
@@ -120,7 +87,7 @@ TEST(CharucoBoard, ParsesTheCommandLineFormAndExplainsMistakes) {
 // The rendered board is OpenCV's layout: every corner is found with its id, at the exact corner; a partial view
 // gives its corners in view with the right ids, where a chessboard detector finds nothing.
 TEST(CharucoBoard, DetectsWholeAndPartialBoardsAtTheTrueCorners) {
-  const RenderedPoses poses = MakePoses(2, 1, 5);
+  const RenderedBoards poses = MakePoses(2, 1, 5);
   const LensModel& camera = poses.rig_options.rig.camera;
   for (int view = 0; view < 2; ++view) {
     const cv::Mat white = RenderWhite(poses, view);
@@ -151,7 +118,7 @@ TEST(CharucoBoard, DetectsWholeAndPartialBoardsAtTheTrueCorners) {
 }
 
 TEST(CharucoBoard, BlankImageAndWrongDictionaryGetReasons) {
-  const RenderedPoses poses = MakePoses(1, 0, 6);
+  const RenderedBoards poses = MakePoses(1, 0, 6);
   const cv::Mat white = RenderWhite(poses, 0);
   ChessboardSpec wrong = poses.board;
   wrong.dictionary = "DICT_6X6_50";
@@ -167,7 +134,7 @@ TEST(CharucoBoard, BlankImageAndWrongDictionaryGetReasons) {
 }
 
 TEST(CharucoBoard, CalibratesFromPosesPartlyOutOfView) {
-  const RenderedPoses poses = MakePoses(kPoses, kPartialPoses, 23);
+  const RenderedBoards poses = MakePoses(kPoses, kPartialPoses, 23);
   const SessionCalibrationOptions options;
   const RigCalibration& rig = poses.rig_options.rig;
   CalibrationData data(poses.board, rig.camera.width, rig.camera.height, rig.projector.width, rig.projector.height);

@@ -39,6 +39,10 @@ SimPoseSource::SimPoseSource(const SimPoseSourceOptions& options) : options_(opt
   rig_.scene.board_cols = options.board.cols;
   rig_.scene.board_rows = options.board.rows;
   rig_.scene.board_square_mm = options.board.square_mm;
+  if (options.board.kind == BoardKind::kCharuco) {  // markers in the white squares (sim/charuco_scene.cc)
+    rig_.scene.board_marker_mm = options.board.marker_mm;
+    rig_.scene.board_dictionary = options.board.dictionary;
+  }
   rig_.photometry.noise_sigma = options.noise_sigma;
   rig_.photometry.supersampling = options.supersampling;
   rig_.seed = options.seed;

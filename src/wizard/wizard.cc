@@ -1,6 +1,7 @@
 #include "wizard/wizard.h"
 
 #include <algorithm>
+#include <array>
 #include <cmath>
 #include <iomanip>
 #include <sstream>
@@ -24,6 +25,15 @@ int FrameIndex(const GrayCodeOptions& code, GrayFrame::Kind kind) {
     if (frames[i].kind == kind) return static_cast<int>(i);
   }
   return -1;
+}
+
+// valid[k] for the camera (a ChArUco view's unseen corners are not) or, with `projector`, for the projector too.
+std::vector<bool> ValidCorners(const ViewObservation& observation, bool projector) {
+  std::vector<bool> valid(observation.camera.size());
+  for (size_t k = 0; k < valid.size(); ++k) {
+    valid[k] = observation.CameraValid(k) && (!projector || observation.projector_valid[k]);
+  }
+  return valid;
 }
 
 // The convex hull of a board's corners in one device (the valid ones when `valid` is not empty).
@@ -59,16 +69,28 @@ CoverageGrid EmptyGrid(int cols, int rows, int width, int height) {
   return grid;
 }
 
-// RMS of a board-plane homography fitted to the camera corners (pixels, 2-D residual lengths).
-double HomographyRms(const ChessboardSpec& board, const std::vector<Eigen::Vector2d>& corners) {
-  std::vector<cv::Point2d> plane, image;
+// A board-plane homography fitted to the detected camera corners (detection.ids name their board corners, so a
+// ChArUco board in partial view works too): its RMS (pixels, 2-D residual lengths; -1 without a fit) and the
+// board's four outer inner corners in the image (top left, top right, bottom right, bottom left). Those are the
+// detected corners when all were seen, else the homography's images of them (a partial view lacks them).
+struct BoardHomography {
+  double rms_px = -1;
+  std::array<Eigen::Vector2d, 4> outer;
+};
+
+BoardHomography FitBoardHomography(const ChessboardSpec& board, const BoardDetection& detection) {
+  BoardHomography out;
   const std::vector<Eigen::Vector3d> points = board.Corners();
-  for (size_t k = 0; k < corners.size(); ++k) {
-    plane.emplace_back(points[k].x(), points[k].y());
-    image.emplace_back(corners[k].x(), corners[k].y());
+  std::vector<cv::Point2d> plane, image;
+  for (size_t k = 0; k < detection.corners.size() && k < detection.ids.size(); ++k) {
+    const int id = detection.ids[k];
+    STRIA_CHECK(id >= 0 && id < board.NumCorners()) << "corner id " << id;
+    plane.emplace_back(points[static_cast<size_t>(id)].x(), points[static_cast<size_t>(id)].y());
+    image.emplace_back(detection.corners[k].x(), detection.corners[k].y());
   }
+  if (plane.size() < 4) return out;
   const cv::Mat h = cv::findHomography(plane, image, 0);
-  if (h.empty()) return -1;
+  if (h.empty()) return out;
   std::vector<cv::Point2d> mapped;
   cv::perspectiveTransform(plane, mapped, h);
   double sum = 0;
@@ -76,13 +98,20 @@ double HomographyRms(const ChessboardSpec& board, const std::vector<Eigen::Vecto
     const cv::Point2d d = mapped[k] - image[k];
     sum += d.dot(d);
   }
-  return std::sqrt(sum / static_cast<double>(image.size()));
-}
-
-double EdgeLength(const std::vector<Eigen::Vector2d>& corners, int cols, int a_col, int a_row, int b_col,
-                  int b_row) {
-  return (corners[static_cast<size_t>(a_row * cols + a_col)] - corners[static_cast<size_t>(b_row * cols + b_col)])
-      .norm();
+  out.rms_px = std::sqrt(sum / static_cast<double>(image.size()));
+  const int cols = board.cols, rows = board.rows;
+  const std::array<int, 4> outer_ids = {0, cols - 1, rows * cols - 1, (rows - 1) * cols};
+  const bool all_seen = static_cast<int>(detection.corners.size()) == board.NumCorners();
+  std::vector<cv::Point2d> outer_plane, outer_image;
+  for (const int id : outer_ids) {
+    outer_plane.emplace_back(points[static_cast<size_t>(id)].x(), points[static_cast<size_t>(id)].y());
+  }
+  cv::perspectiveTransform(outer_plane, outer_image, h);
+  for (size_t i = 0; i < 4; ++i) {
+    out.outer[i] = all_seen ? detection.corners[static_cast<size_t>(outer_ids[i])]
+                            : Eigen::Vector2d(outer_image[i].x, outer_image[i].y);
+  }
+  return out;
 }
 
 cv::Mat CoverageImage(const CoverageGrid& grid, const std::vector<std::vector<cv::Point2f>>& outlines) {
@@ -323,13 +352,11 @@ void CalibrationWizard::Check(const CapturedPose& pose, PoseFeedback* feedback) 
                                options_.exposure);
   out.check = ObservePose(pose.frames, code, options_.board, options_.calibration, pose.view, source_->Name());
   if (out.check.detection.status == BoardStatus::kFound) {
-    const std::vector<Eigen::Vector2d>& c = out.check.detection.corners;
-    const int cols = options_.board.cols, rows = options_.board.rows;
-    out.camera_homography_rms_px = HomographyRms(options_.board, c);
-    const double left = EdgeLength(c, cols, 0, 0, 0, rows - 1), right = EdgeLength(c, cols, cols - 1, 0, cols - 1,
-                                                                                    rows - 1);
-    const double top = EdgeLength(c, cols, 0, 0, cols - 1, 0), bottom = EdgeLength(c, cols, 0, rows - 1, cols - 1,
-                                                                                   rows - 1);
+    const BoardHomography fit = FitBoardHomography(options_.board, out.check.detection);
+    out.camera_homography_rms_px = fit.rms_px;
+    const std::array<Eigen::Vector2d, 4>& c = fit.outer;  // top left, top right, bottom right, bottom left
+    const double left = (c[0] - c[3]).norm(), right = (c[1] - c[2]).norm();
+    const double top = (c[0] - c[1]).norm(), bottom = (c[3] - c[2]).norm();
     out.turn_lr = (left - right) / (0.5 * (left + right));
     out.turn_ud = (top - bottom) / (0.5 * (top + bottom));
     const double t = options_.min_foreshortening;
@@ -363,8 +390,8 @@ bool CalibrationWizard::Accept() {
   if (!pending_.check.usable) return false;
   data_->AddView(pending_.check.observation);
   const ViewObservation& observation = pending_.check.observation;
-  AddCoverage(Outline(observation.camera, {}), &camera_coverage_);
-  AddCoverage(Outline(observation.projector, observation.projector_valid), &projector_coverage_);
+  AddCoverage(Outline(observation.camera, ValidCorners(observation, false)), &camera_coverage_);
+  AddCoverage(Outline(observation.projector, ValidCorners(observation, true)), &projector_coverage_);
   for (const Tilt tilt : pending_.tilts) ++tilt_counts_[static_cast<size_t>(tilt)];
   accepted_.push_back(std::move(pending_));
   pending_ = PoseFeedback();
@@ -469,13 +496,14 @@ void CalibrationWizard::WriteFullReport(const std::string& folder) const {
           << view.projector_outliers << "," << view.rms_camera_px << "," << view.rms_projector_px << ","
           << view.rms_px << "," << view.heldout_rms_px << "," << pose.camera_homography_rms_px << ","
           << pose.turn_lr << "," << pose.turn_ud << "\n";
-    camera_outlines.push_back(Outline(obs.camera, {}));
-    projector_outlines.push_back(Outline(obs.projector, obs.projector_valid));
+    camera_outlines.push_back(Outline(obs.camera, ValidCorners(obs, false)));
+    projector_outlines.push_back(Outline(obs.projector, ValidCorners(obs, true)));
     if (!view.used || !result_.ok) continue;
     const Rigid3d& camera_from_board = result_.camera_from_board[i];
     for (size_t k = 0; k < board.size(); ++k) {
       const Eigen::Vector3d in_camera = camera_from_board * board[k];
       Eigen::Vector2d q;
+      if (!obs.CameraValid(k)) continue;
       if (c.camera.Project(in_camera, &q)) camera_residuals.push_back(q - obs.camera[k]);
       if (obs.projector_valid[k] && c.projector.Project(c.projector_from_camera * in_camera, &q)) {
         projector_residuals.push_back(q - obs.projector[k]);
@@ -501,10 +529,7 @@ void CalibrationWizard::WriteCalibrationFile(const std::string& path) const {
   if (!calibration.run.present) {
     CalibrationRunInfo& run = calibration.run;
     run.present = true;
-    std::ostringstream board;
-    board << "chessboard " << options_.board.cols << "x" << options_.board.rows << " inner corners, "
-          << options_.board.square_mm << " mm squares";
-    run.board = board.str();
+    run.board = options_.board.Describe();
     for (const ViewReport& view : result_.views) {
       if (!view.used) continue;
       run.views.push_back(view.view);

@@ -60,7 +60,8 @@ struct CoverageGrid {
 
 // Tilt of the board in the camera image, from the foreshortening of its outline: the relative length difference of
 // its left and right edges (turn about its vertical axis) and of its top and bottom edges (about its horizontal
-// axis). A pose counts as tilted in a direction when the difference exceeds TiltOptions::min_foreshortening.
+// axis). The outline is the board's four outer inner corners: detected, or (a ChArUco board in partial view) mapped
+// into the image by a board-plane homography fitted to the corners it saw, by their ids. A pose counts as tilted in a direction when the difference exceeds TiltOptions::min_foreshortening.
 enum class Tilt { kFlat, kLeft, kRight, kUp, kDown };
 const char* TiltName(Tilt tilt);
 constexpr int kNumTilts = 5;

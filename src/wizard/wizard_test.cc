@@ -7,6 +7,7 @@
 
 #include <gtest/gtest.h>
 
+#include "calib/calib_test_boards.h"
 #include "capture/session.h"
 #include "util/test_util.h"
 
@@ -72,7 +73,7 @@ SimPoseSourceOptions SourceOptions(int poses) {
   options.scale = 0.5;
   options.max_poses = poses;
   options.seed = 21;
-  options.supersampling = 2;
+  options.supersampling = kSanitizedBuild ? 1 : 2;  // 4x fewer rays under the sanitizers; the asserts hold
   return options;
 }
 
@@ -182,6 +183,66 @@ TEST(Wizard, StationSourceRecordsEachCapture) {
   EXPECT_EQ(Session::Open(folder + "/poses/capture_001").Views(), (std::vector<int>{0}));
   const std::string message = InputErrorText([&] { StationPoseSource again(station, folder + "/poses", false); });
   EXPECT_NE(message.find("/poses: holds calibration captures already"), std::string::npos) << message;
+}
+
+// A ChArUco board, one pose whole and one partly out of the camera's view: the wizard finds both, measures each
+// pose's tilt from the corners it saw (by their ids) and adds the seen part to the coverage. The tilt measures
+// against the same measure on the exact corners of the whole board (those of a partial view's unseen corners
+// included): within 0.02 (their scale: 0.06 counts as a tilt).
+TEST(Wizard, CharucoPosesWholeAndPartialGiveTiltAndCoverage) {
+  const RenderedBoards poses = MakeRenderedBoards(2, 5, 0.5, ParseBoard("charuco:10x8:20:15:DICT_4X4_50", 0, "test"), 1,
+                                                  kSanitizedBuild ? 1 : 2);
+  class RenderedSource final : public PoseSource {
+   public:
+    explicit RenderedSource(const RenderedBoards& boards) : boards_(boards) {}
+    std::string Name() const override { return "rendered poses"; }
+    GrayCodeOptions Code() const override { return boards_.code; }
+    int CameraWidth() const override { return boards_.rig_options.rig.camera.width; }
+    int CameraHeight() const override { return boards_.rig_options.rig.camera.height; }
+    bool Next(CapturedPose* pose) override {
+      if (next_ >= static_cast<int>(boards_.truth.poses.size())) return false;
+      pose->view = next_;
+      pose->label = "pose " + std::to_string(next_);
+      pose->frames = RenderBoardPose(boards_, boards_.rig_options, next_++);
+      return true;
+    }
+    bool Retake(CapturedPose*) override { return false; }
+
+   private:
+    const RenderedBoards& boards_;
+    int next_ = 0;
+  } source(poses);
+  WizardOptions options;
+  options.board = poses.board;
+  options.calibration.calibrate.cross_validation = false;
+  CalibrationWizard wizard(options, &source);
+  const int cols = poses.board.cols, rows = poses.board.rows;
+  for (int view = 0; view < 2; ++view) {
+    PoseFeedback feedback;
+    ASSERT_TRUE(wizard.Capture(&feedback));
+    ASSERT_TRUE(feedback.check.usable) << "pose " << view << ": " << feedback.check.reason;
+    const int seen = static_cast<int>(feedback.check.detection.corners.size());
+    if (view == 1) {
+      EXPECT_LT(seen, poses.board.NumCorners());  // the partial pose
+    }
+    const std::vector<Eigen::Vector2d>& c = poses.truth.poses[static_cast<size_t>(view)].camera_corners;
+    const Eigen::Vector2d tl = c[0], tr = c[static_cast<size_t>(cols - 1)];
+    const Eigen::Vector2d br = c[static_cast<size_t>(rows * cols - 1)], bl = c[static_cast<size_t>((rows - 1) * cols)];
+    const double left = (tl - bl).norm(), right = (tr - br).norm(), top = (tl - tr).norm(), bottom = (bl - br).norm();
+    const double true_lr = (left - right) / (0.5 * (left + right)), true_ud = (top - bottom) / (0.5 * (top + bottom));
+    std::printf("pose %d: %d of %d corners seen, tilt measures %.4f %.4f (exact corners %.4f %.4f), homography RMS "
+                "%.3f px\n",
+                view, seen, poses.board.NumCorners(), feedback.turn_lr, feedback.turn_ud, true_lr, true_ud,
+                feedback.camera_homography_rms_px);
+    EXPECT_NEAR(feedback.turn_lr, true_lr, 0.02) << "pose " << view;
+    EXPECT_NEAR(feedback.turn_ud, true_ud, 0.02) << "pose " << view;
+    EXPECT_GT(feedback.camera_homography_rms_px, 0);
+    EXPECT_LT(feedback.camera_homography_rms_px, 2.0);
+    EXPECT_NE(feedback.Text().find("  tilt:"), std::string::npos) << feedback.Text();
+    ASSERT_TRUE(wizard.Accept());
+  }
+  EXPECT_EQ(wizard.Accepted(), 2);
+  EXPECT_NE(wizard.CoverageText().find("coverage (poses per cell"), std::string::npos) << wizard.CoverageText();
 }
 
 TEST(Wizard, UnusablePoseCannotBeAcceptedAndSessionSourceErrors) {
