@@ -38,6 +38,11 @@ int RunCarve(int argc, char** argv) {
                 "carve the rays of pixels that match the session's empty-scene capture (docs/carving.md)");
   flags.AddDouble("empty-noise", &options.empty_scene.noise_sigma,
                   "camera noise per frame for the empty-scene match, fraction of full scale");
+  flags.AddBool("shadow-carving", &options.carve.shadow_carving,
+                "also carve with the views' projector-shadow pixels (docs/carving.md, *Shadow carving*)");
+  flags.AddInt("shadow-passes", &options.carve.shadow_passes, "shadow carving: rebuild passes");
+  flags.AddDouble("shadow-contrast", &options.shadow.max_contrast,
+                  "shadow carving: a pixel is dark below this white - black, fraction of full scale");
   flags.Require("out");
   if (!flags.Parse(argc, argv, 2)) return 0;
   options.reconstruct.write_previews = false;

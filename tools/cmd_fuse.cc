@@ -4,11 +4,12 @@
 #include "commands.h"
 #include "flags.h"
 #include "pipeline/fuse_scan.h"
+#include "util/error.h"
 
 namespace stria {
 namespace {
 
-void AddFuseFlags(FlagParser* flags, FuseScanOptions* options) {
+void AddFuseFlags(FlagParser* flags, FuseScanOptions* options, std::string* registration) {
   flags->AddDouble("voxel", &options->fuse.tsdf.voxel_mm, "TSDF voxel edge, mm");
   flags->AddDouble("truncation", &options->fuse.tsdf.truncation_mm, "TSDF truncation, mm (0 = 4 voxels)");
   flags->AddBool("fill-holes", &options->fuse.tsdf.fill_holes, "close the surface where empty meets unseen");
@@ -19,6 +20,8 @@ void AddFuseFlags(FlagParser* flags, FuseScanOptions* options) {
                    "band above the plate where the object's cross-section is extruded down, mm (0 = off)");
   flags->AddDouble("carve-voxel", &options->carve.voxel_mm, "the carve's voxel edge, mm");
   flags->AddBool("skip-registration", &options->fuse.skip_registration, "trust the turntable poses as they are");
+  flags->AddString("registration", registration,
+                   "turntable (one axis and an angle per view, refined together) or icp (every view free)");
   flags->AddDouble("icp-distance", &options->fuse.registration.max_correspondence_mm,
                    "ICP: correspondences farther apart are rejected (first round), mm");
   flags->AddDouble("icp-final-distance", &options->fuse.registration.final_correspondence_mm,
@@ -29,6 +32,17 @@ void AddFuseFlags(FlagParser* flags, FuseScanOptions* options) {
   flags->AddString("reconstruction", &options->reconstruction,
                    "folder of the views' reconstructions (default: SESSION/reconstruction)");
   flags->AddBool("evaluate", &options->evaluate, "measure against the session's ground truth");
+}
+
+// --registration's value into the options.
+void SetRegistration(const std::string& registration, FuseScanOptions* options) {
+  if (registration == "turntable") {
+    options->fuse.registration.model = RegistrationModel::kTurntable;
+  } else if (registration == "icp") {
+    options->fuse.registration.model = RegistrationModel::kIcp;
+  } else {
+    ThrowInputError("--registration " + registration, "is not a registration model", "Use turntable or icp");
+  }
 }
 
 }  // namespace
@@ -45,15 +59,18 @@ int RunFuse(int argc, char** argv) {
                    "  stria fuse bunny12/reconstruction --out bunny12/model\n\n"
                    "RECONSTRUCTION-OR-SESSION is a reconstruction folder inside a session, or the session folder\n"
                    "(views missing from the reconstruction are reconstructed first). Each view is filtered (depth\n"
-                   "edges, outliers, grazing points), registered from the turntable poses by point-to-plane ICP,\n"
-                   "and fused in a TSDF inside the carve; holes close where empty meets unseen space. Writes, in the\n"
+                   "edges, outliers, grazing points), registered from the turntable poses (the axis and each view's\n"
+                   "angle refined on the clouds, point to plane; --registration icp frees every view), and fused\n"
+                   "in a TSDF inside the carve; holes close where empty meets unseen space. Writes, in the\n"
                    "turntable frame: mesh.ply, mesh.stl, mesh.obj, cloud.ply, cloud.pcd, fuse.json and report.json\n"
                    "(accuracy, completeness and F-score where the session has ground truth). docs/fusion.md explains.");
   flags.AddPositional("RECONSTRUCTION-OR-SESSION", &path, "reconstruction folder, or the session folder");
   flags.AddString("out", &out, "output folder");
-  AddFuseFlags(&flags, &options);
+  std::string registration = "turntable";
+  AddFuseFlags(&flags, &options, &registration);
   flags.Require("out");
   if (!flags.Parse(argc, argv, 2)) return 0;
+  SetRegistration(registration, &options);
   options.reconstruct.write_previews = false;
   const FuseScanSummary summary = FuseScan(path, out, options);
   std::printf("%s\n", summary.BriefReport().c_str());
@@ -74,10 +91,12 @@ int RunScan(int argc, char** argv) {
                    "docs/fusion.md explains.");
   flags.AddString("session", &session, "the multi-view session folder");
   flags.AddString("out", &out, "output folder");
-  AddFuseFlags(&flags, &options);
+  std::string registration = "turntable";
+  AddFuseFlags(&flags, &options, &registration);
   flags.Require("session");
   flags.Require("out");
   if (!flags.Parse(argc, argv, 2)) return 0;
+  SetRegistration(registration, &options);
   options.reconstruct.write_previews = false;
   if (options.reconstruction.empty()) options.reconstruction = out + "/reconstruction";
   const FuseScanSummary summary = FuseScan(session, out + "/model", options);

@@ -1,5 +1,5 @@
 stria_add_library(carve
-  SRCS box_tree.cc carve.cc empty_scene.cc error_map.cc evaluate_model.cc
+  SRCS box_tree.cc carve.cc empty_scene.cc error_map.cc evaluate_model.cc projector_shadow.cc
   PUBLIC_LINK_LIBS stria_geometry stria_util Eigen3::Eigen opencv_core
   PRIVATE_LINK_LIBS opencv_imgproc OpenMP::OpenMP_CXX)
 

@@ -154,15 +154,8 @@ cv::Mat Erode(const cv::Mat& free, int radius) {
 }
 
 // The devices of every view with decoded pixels.
-std::vector<Device> BuildDevices(const RigCalibration& rig, const std::vector<CarveView>& views,
-                                 const CarveOptions& options, CarveStats* stats) {
-  ThrowIfInvalid(options, "CarveOptions");
-  if (views.empty()) {
-    ThrowInputError("carve", "there are no views to carve from", "Give the reconstructed views of a session");
-  }
-  const LensModel& camera = rig.camera;
-  const LensModel& projector = rig.projector;
-  // Undistorted camera rays (x, y, 1), one table for every view.
+// Undistorted camera rays (x, y, 1) per pixel (CV_64FC2, NaN where the lens does not unproject), for every view.
+cv::Mat CameraRays(const LensModel& camera) {
   cv::Mat rays(camera.height, camera.width, CV_64FC2, cv::Scalar::all(std::numeric_limits<double>::quiet_NaN()));
 #pragma omp parallel for schedule(static)
   for (int y = 0; y < camera.height; ++y) {
@@ -171,12 +164,28 @@ std::vector<Device> BuildDevices(const RigCalibration& rig, const std::vector<Ca
       if (camera.Unproject(Eigen::Vector2d(x, y), &ray)) rays.at<cv::Vec2d>(y, x) = cv::Vec2d(ray.x(), ray.y());
     }
   }
+  return rays;
+}
+
+// `shadow_free` (may be null): per view, free depths proven by shadow carving (ShadowFreeDepths), merged into the
+// camera's.
+std::vector<Device> BuildDevices(const RigCalibration& rig, const std::vector<CarveView>& views,
+                                 const CarveOptions& options, CarveStats* stats,
+                                 const std::vector<cv::Mat>* shadow_free = nullptr) {
+  ThrowIfInvalid(options, "CarveOptions");
+  if (views.empty()) {
+    ThrowInputError("carve", "there are no views to carve from", "Give the reconstructed views of a session");
+  }
+  const LensModel& camera = rig.camera;
+  const LensModel& projector = rig.projector;
+  const cv::Mat rays = CameraRays(camera);
   const double camera_radius2 = MaxRadius2(camera);
   const double projector_radius2 = MaxRadius2(projector);
   const float margin = static_cast<float>(options.margin_mm);
   std::vector<Device> devices;
-  int64_t decoded_total = 0, background_total = 0;
-  for (const CarveView& view : views) {
+  int64_t decoded_total = 0, background_total = 0, shadow_total = 0, shadow_carving_total = 0;
+  for (size_t k = 0; k < views.size(); ++k) {
+    const CarveView& view = views[k];
     const std::string name = "view " + std::to_string(view.view);
     if (view.depth.type() != CV_32FC1 || view.depth.cols != camera.width || view.depth.rows != camera.height) {
       ThrowInputError(name, "its depth map is not a " + std::to_string(camera.width) + "x" +
@@ -240,7 +249,30 @@ std::vector<Device> BuildDevices(const RigCalibration& rig, const std::vector<Ca
         cell = std::min(cell, std::max(0.0f, static_cast<float>(in_projector.z()) - margin));
       }
     }
-    if (decoded == 0 && background == 0) {
+    if (!view.shadow.empty()) {
+      if (view.shadow.type() != CV_8UC1 || view.shadow.cols != camera.width || view.shadow.rows != camera.height) {
+        ThrowInputError(name, "its shadow mask is not a " + std::to_string(camera.width) + "x" +
+                                  std::to_string(camera.height) + " 8-bit image (the calibration's camera)",
+                        "Build it from the view's own white and black frames");
+      }
+      shadow_total += cv::countNonZero(view.shadow);
+    }
+    int64_t shadow_carving = 0;
+    if (shadow_free && !(*shadow_free)[k].empty()) {
+      const cv::Mat& extra = (*shadow_free)[k];
+      STRIA_CHECK(extra.type() == CV_32FC1 && extra.size() == camera_free.size());
+      for (int y = 0; y < camera.height; ++y) {
+        for (int x = 0; x < camera.width; ++x) {
+          float& free = camera_free.at<float>(y, x);
+          if (extra.at<float>(y, x) > free) {
+            free = extra.at<float>(y, x);
+            ++shadow_carving;
+          }
+        }
+      }
+      shadow_carving_total += shadow_carving;
+    }
+    if (decoded == 0 && background == 0 && shadow_carving == 0) {
       STRIA_LOG(Warning) << name << ": no decoded pixels; it proves nothing and is left out of the carve";
       continue;
     }
@@ -270,6 +302,8 @@ std::vector<Device> BuildDevices(const RigCalibration& rig, const std::vector<Ca
     stats->views = static_cast<int>(views.size());
     stats->decoded_pixels = decoded_total;
     stats->background_pixels = background_total;
+    stats->shadow_pixels = shadow_total;
+    stats->shadow_carving_pixels = shadow_carving_total;
     stats->memory_bytes = 0;
     for (const Device& device : devices) stats->memory_bytes += device.free.Bytes();
   }
@@ -352,6 +386,290 @@ void BuildNode(const VoxelGrid& grid, const std::vector<Device>& devices, const 
   (*nodes)[index].first_child = static_cast<uint32_t>(children);
 }
 
+// The carve as flags for the shadow walks: `carve` per finest voxel (1: kUnknown), `dilated` 1 where a carve voxel
+// lies within the voxel's 26-neighbourhood (or is the voxel).
+struct CarveFlags {
+  VoxelGrid grid;
+  std::vector<uint8_t> carve, dilated;
+
+  bool Inside(const Eigen::Vector3i& v) const {
+    return (v.array() >= 0).all() && (v.array() < grid.cells.array()).all();
+  }
+  bool Carve(const Eigen::Vector3i& v) const {
+    return Inside(v) && carve[static_cast<size_t>(grid.Index(v.x(), v.y(), v.z()))] != 0;
+  }
+  bool Dilated(const Eigen::Vector3i& v) const {
+    return Inside(v) && dilated[static_cast<size_t>(grid.Index(v.x(), v.y(), v.z()))] != 0;
+  }
+};
+
+CarveFlags MakeCarveFlags(const VoxelGrid& grid, const std::vector<VoxelState>& states) {
+  CarveFlags flags;
+  flags.grid = grid;
+  flags.carve.resize(states.size());
+  for (size_t i = 0; i < states.size(); ++i) flags.carve[i] = states[i] == VoxelState::kUnknown ? 1 : 0;
+  flags.dilated.assign(states.size(), 0);
+  const Eigen::Vector3i& n = grid.cells;
+#pragma omp parallel for schedule(static)
+  for (int k = 0; k < n.z(); ++k) {
+    for (int j = 0; j < n.y(); ++j) {
+      for (int i = 0; i < n.x(); ++i) {
+        bool any = false;
+        for (int dz = -1; dz <= 1 && !any; ++dz) {
+          for (int dy = -1; dy <= 1 && !any; ++dy) {
+            for (int dx = -1; dx <= 1 && !any; ++dx) any = flags.Carve(Eigen::Vector3i(i + dx, j + dy, k + dz));
+          }
+        }
+        flags.dilated[static_cast<size_t>(grid.Index(i, j, k))] = any ? 1 : 0;
+      }
+    }
+  }
+  return flags;
+}
+
+int Chebyshev(const Eigen::Vector3i& a, const Eigen::Vector3i& b) { return (a - b).cwiseAbs().maxCoeff(); }
+
+// Whether the projector would light any surface inside the carve voxel `v` with respect to the carve (anchors
+// §5): every corner of v projects inside the projector's image (by `margin_px`), and no carve voxel other than v
+// meets the light's way from any point of v to the projector's centre `projector_centre` (turntable frame).
+// Near v (its 26-neighbourhood) the light from v's points can only enter the neighbours whose offset per axis is 0
+// or the sign of (projector centre - a corner) on that axis; those must all be empty. Farther, the segment from
+// v's centre is sampled every half voxel, and each sample's 3x3x3 block (leaving out v's own neighbourhood) must be
+// empty: the light from any point of v stays within half a voxel per axis of the centre's segment, so it passes
+// only through blocks that the samples cover.
+bool LitVoxel(const CarveFlags& flags, const Eigen::Vector3i& v, const Device& projector,
+              const Eigen::Vector3d& projector_centre, double margin_px) {
+  const VoxelGrid& grid = flags.grid;
+  const std::array<Eigen::Vector3d, 8> corners = Corners(grid, v, 1);
+  std::array<bool, 3> negative{false, false, false}, positive{false, false, false};
+  for (const Eigen::Vector3d& corner : corners) {
+    const Eigen::Vector3d p = projector.device_from_turntable * corner;
+    if (!(p.z() > 1e-3)) return false;
+    const double x = p.x() / p.z(), y = p.y() / p.z();
+    if (x * x + y * y > projector.max_radius2) return false;
+    Eigen::Vector2d pixel;
+    if (!projector.lens.Project(p, &pixel)) return false;
+    if (!(pixel.x() >= margin_px && pixel.y() >= margin_px && pixel.x() <= projector.lens.width - 1 - margin_px &&
+          pixel.y() <= projector.lens.height - 1 - margin_px)) {
+      return false;
+    }
+    const Eigen::Vector3d towards = projector_centre - corner;
+    for (int a = 0; a < 3; ++a) {
+      negative[static_cast<size_t>(a)] = negative[static_cast<size_t>(a)] || towards[a] < 0;
+      positive[static_cast<size_t>(a)] = positive[static_cast<size_t>(a)] || towards[a] > 0;
+    }
+  }
+  for (int dz = -1; dz <= 1; ++dz) {
+    for (int dy = -1; dy <= 1; ++dy) {
+      for (int dx = -1; dx <= 1; ++dx) {
+        const Eigen::Vector3i offset(dx, dy, dz);
+        if (offset == Eigen::Vector3i::Zero()) continue;
+        bool reachable = true;
+        for (int a = 0; a < 3; ++a) {
+          if (offset[a] < 0) reachable = reachable && negative[static_cast<size_t>(a)];
+          if (offset[a] > 0) reachable = reachable && positive[static_cast<size_t>(a)];
+        }
+        if (reachable && flags.Carve(v + offset)) return false;
+      }
+    }
+  }
+  const Eigen::Vector3d centre = grid.Corner(v.x(), v.y(), v.z()) + Eigen::Vector3d::Constant(0.5 * grid.voxel_mm);
+  const Eigen::Vector3d way = projector_centre - centre;
+  const double length = way.norm();
+  const Eigen::Vector3d direction = way / length;
+  const double step = 0.5 * grid.voxel_mm;
+  for (double t = step; t < length; t += step) {
+    const Eigen::Vector3d cell = (centre + t * direction - grid.origin_mm) / grid.voxel_mm;
+    const Eigen::Vector3i w(static_cast<int>(std::floor(cell.x())), static_cast<int>(std::floor(cell.y())),
+                            static_cast<int>(std::floor(cell.z())));
+    // Beyond the box (convex) nothing is in the carve; a sample's block may still reach back into it.
+    if (Chebyshev(w, Eigen::Vector3i::Zero().cwiseMax(w.cwiseMin(grid.cells - Eigen::Vector3i::Ones()))) > 1) break;
+    if (Chebyshev(w, v) >= 3) {
+      if (flags.Dilated(w)) return false;
+      continue;
+    }
+    for (int dz = -1; dz <= 1; ++dz) {
+      for (int dy = -1; dy <= 1; ++dy) {
+        for (int dx = -1; dx <= 1; ++dx) {
+          const Eigen::Vector3i u = w + Eigen::Vector3i(dx, dy, dz);
+          if (Chebyshev(u, v) > 1 && flags.Carve(u)) return false;
+        }
+      }
+    }
+  }
+  return true;
+}
+
+// The free depths that a view's projector-shadow pixels prove (anchors §5), per camera pixel (CV_32FC1, 0 where
+// nothing): the pixel's ray is walked voxel by voxel (Amanatides & Woo) from where it enters the box; a carve voxel
+// lit with respect to the carve is empty (the first true surface on the ray is dark, and a surface in that voxel
+// would be lit); the walk stops at the first carve voxel in shadow, and the ray is free up to where it entered that
+// voxel, less margin_mm. A ray that leaves the box is free all through.
+cv::Mat ShadowFreeDepth(const RigCalibration& rig, const CarveView& view, const CarveFlags& flags,
+                        const cv::Mat& rays, const CarveOptions& options, double projector_radius2) {
+  const LensModel& camera = rig.camera;
+  cv::Mat free(camera.height, camera.width, CV_32FC1, cv::Scalar(0));
+  if (view.shadow.empty()) return free;
+  const VoxelGrid& grid = flags.grid;
+  Device projector;
+  projector.lens = rig.projector;
+  projector.device_from_turntable = rig.projector_from_camera * view.camera_from_turntable;
+  projector.max_radius2 = projector_radius2;
+  const Eigen::Vector3d projector_centre = Inverse(projector.device_from_turntable).translation;
+  const Rigid3d turntable_from_camera = Inverse(view.camera_from_turntable);
+  const Eigen::Vector3d origin = (turntable_from_camera.translation - grid.origin_mm) / grid.voxel_mm;
+  const Eigen::Vector3d cells = grid.cells.cast<double>();
+  // Lit verdicts of this view: 0 not asked, 1 lit, 2 in shadow.
+  std::vector<uint8_t> lit(flags.carve.size(), 0);
+  for (int y = 0; y < camera.height; ++y) {
+    for (int x = 0; x < camera.width; ++x) {
+      if (view.shadow.at<uint8_t>(y, x) == 0) continue;
+      const cv::Vec2d ray = rays.at<cv::Vec2d>(y, x);
+      if (!std::isfinite(ray[0])) continue;
+      // Grid coordinates along the ray: origin + t d, t the camera depth (mm).
+      const Eigen::Vector3d d = turntable_from_camera.rotation * Eigen::Vector3d(ray[0], ray[1], 1) / grid.voxel_mm;
+      double t_enter = 0, t_exit = std::numeric_limits<double>::infinity();
+      for (int a = 0; a < 3; ++a) {
+        if (d[a] == 0) {
+          if (origin[a] < 0 || origin[a] > cells[a]) t_exit = -1;
+          continue;
+        }
+        const double t0 = (0 - origin[a]) / d[a], t1 = (cells[a] - origin[a]) / d[a];
+        t_enter = std::max(t_enter, std::min(t0, t1));
+        t_exit = std::min(t_exit, std::max(t0, t1));
+      }
+      if (!(t_enter < t_exit)) continue;  // the ray misses the box
+      const Eigen::Vector3d start = origin + (t_enter + 1e-9 * (t_exit - t_enter)) * d;
+      Eigen::Vector3i v;
+      Eigen::Vector3i step;
+      Eigen::Vector3d t_max, t_delta;
+      for (int a = 0; a < 3; ++a) {
+        v[a] = std::clamp(static_cast<int>(std::floor(start[a])), 0, grid.cells[a] - 1);
+        step[a] = d[a] > 0 ? 1 : (d[a] < 0 ? -1 : 0);
+        t_delta[a] = d[a] != 0 ? 1 / std::abs(d[a]) : std::numeric_limits<double>::infinity();
+        t_max[a] = d[a] != 0 ? ((d[a] > 0 ? v[a] + 1 : v[a]) - origin[a]) / d[a]
+                             : std::numeric_limits<double>::infinity();
+      }
+      double t = t_enter;
+      float depth = kWholeRay;
+      while (true) {
+        if (flags.Carve(v)) {
+          uint8_t& verdict = lit[static_cast<size_t>(grid.Index(v.x(), v.y(), v.z()))];
+          if (verdict == 0) {
+            verdict = LitVoxel(flags, v, projector, projector_centre, options.shadow_image_margin_px) ? 1 : 2;
+          }
+          if (verdict == 2) {
+            depth = static_cast<float>(std::max(0.0, t - options.margin_mm));
+            break;
+          }
+        }
+        int axis = 0;
+        if (t_max[1] < t_max[axis]) axis = 1;
+        if (t_max[2] < t_max[axis]) axis = 2;
+        t = t_max[axis];
+        if (t >= t_exit) break;
+        v[axis] += step[axis];
+        t_max[axis] += t_delta[axis];
+        if (v[axis] < 0 || v[axis] >= grid.cells[axis]) break;
+      }
+      free.at<float>(y, x) = depth;
+    }
+  }
+  return free;
+}
+
+// Shadow carving's passes (CarveOptions::shadow_carving): from the carve `states`, each view's shadow walks, then
+// the devices rebuilt with their free depths and `carve` (devices -> dense states) run again, shadow_passes times.
+template <typename CarveFn>
+std::vector<Device> ShadowPasses(const RigCalibration& rig, const std::vector<CarveView>& views,
+                                 const CarveOptions& options, const VoxelGrid& grid, std::vector<VoxelState> states,
+                                 const CarveFn& carve, CarveStats* stats) {
+  const Clock::time_point start = Clock::now();
+  const cv::Mat rays = CameraRays(rig.camera);
+  const double projector_radius2 = MaxRadius2(rig.projector);
+  std::vector<Device> devices;
+  double seconds_carve = 0;
+  for (int pass = 0; pass < options.shadow_passes; ++pass) {
+    const CarveFlags flags = MakeCarveFlags(grid, states);
+    std::vector<cv::Mat> shadow_free(views.size());
+#pragma omp parallel for schedule(dynamic, 1)
+    for (int k = 0; k < static_cast<int>(views.size()); ++k) {
+      shadow_free[static_cast<size_t>(k)] =
+          ShadowFreeDepth(rig, views[static_cast<size_t>(k)], flags, rays, options, projector_radius2);
+    }
+    CarveStats pass_stats;
+    devices = BuildDevices(rig, views, options, &pass_stats, &shadow_free);
+    stats->shadow_carving_pixels = pass_stats.shadow_carving_pixels;
+    stats->memory_bytes = pass_stats.memory_bytes;
+    const Clock::time_point carve_start = Clock::now();
+    states = carve(devices);
+    seconds_carve += SecondsSince(carve_start);
+  }
+  stats->seconds_shadow = SecondsSince(start) - seconds_carve;
+  stats->seconds_carve += seconds_carve;
+  return devices;
+}
+
+// The octree of the devices' carve over `grid` (2^depth finest voxels a side at the root).
+CarveOctree BuildOctree(const std::vector<Device>& devices, const VoxelGrid& grid, int depth) {
+  // The root's eight subtrees are built in parallel, each into its own array, then joined.
+  std::vector<CarveOctree::Node> nodes(1);
+  std::vector<int> undecided;
+  const Verdict root = JudgeAll(devices, AllDevices(devices), Corners(grid, Eigen::Vector3i::Zero(), 1 << depth),
+                                &undecided);
+  if (root != Verdict::kUndecided || depth == 0) {
+    nodes[0].state = root == Verdict::kEmpty ? VoxelState::kEmpty : VoxelState::kUnknown;
+  } else {
+    std::array<std::vector<CarveOctree::Node>, 8> subtrees;
+    const int half = 1 << (depth - 1);
+#pragma omp parallel for schedule(dynamic, 1)
+    for (int c = 0; c < 8; ++c) {
+      std::vector<CarveOctree::Node>& subtree = subtrees[static_cast<size_t>(c)];
+      subtree.resize(1);
+      BuildNode(grid, devices, undecided, half * Eigen::Vector3i(c & 1, c >> 1 & 1, c >> 2 & 1), depth - 1, 0,
+                &subtree);
+    }
+    bool same = true;
+    for (const auto& subtree : subtrees) {
+      same = same && subtree.size() == 1 && subtree[0].state == subtrees[0][0].state;
+    }
+    if (same) {
+      nodes[0].state = subtrees[0][0].state;
+    } else {
+      nodes.resize(9);
+      nodes[0].first_child = 1;
+      for (size_t c = 0; c < 8; ++c) {
+        const std::vector<CarveOctree::Node>& subtree = subtrees[c];
+        const size_t base = nodes.size();  // local index m >= 1 goes to base + m - 1
+        const auto remap = [base](CarveOctree::Node node) {
+          if (node.first_child != 0) node.first_child = static_cast<uint32_t>(base + node.first_child - 1);
+          return node;
+        };
+        nodes[1 + c] = remap(subtree[0]);
+        for (size_t m = 1; m < subtree.size(); ++m) nodes.push_back(remap(subtree[m]));
+      }
+    }
+  }
+  return CarveOctree(grid, depth, std::move(nodes));
+}
+
+// Every finest voxel's state by the devices' test.
+std::vector<VoxelState> DenseStates(const std::vector<Device>& devices, const VoxelGrid& grid) {
+  std::vector<VoxelState> states(static_cast<size_t>(grid.NumVoxels()), VoxelState::kUnknown);
+  const std::vector<int> all = AllDevices(devices);
+#pragma omp parallel for schedule(dynamic, 1)
+  for (int k = 0; k < grid.cells.z(); ++k) {
+    for (int j = 0; j < grid.cells.y(); ++j) {
+      for (int i = 0; i < grid.cells.x(); ++i) {
+        if (JudgeAll(devices, all, Corners(grid, Eigen::Vector3i(i, j, k), 1), nullptr) == Verdict::kEmpty) {
+          states[static_cast<size_t>(grid.Index(i, j, k))] = VoxelState::kEmpty;
+        }
+      }
+    }
+  }
+  return states;
+}
+
 }  // namespace
 
 std::string CarveOptions::Check() const {
@@ -363,6 +681,8 @@ std::string CarveOptions::Check() const {
   STRIA_CHECK_OPTION_LE(max_depth, 16);
   STRIA_CHECK_OPTION_GE(margin_mm, 0.0);
   STRIA_CHECK_OPTION_GE(dilate_px, 0);
+  STRIA_CHECK_OPTION_GE(shadow_passes, 1);
+  STRIA_CHECK_OPTION_GE(shadow_image_margin_px, 0.0);
   const double cells = ((box_max_mm - box_min_mm) / voxel_mm).maxCoeff();
   STRIA_CHECK_OPTION(cells <= std::ldexp(1.0, max_depth),
                      "the box spans " + std::to_string(static_cast<int64_t>(std::ceil(cells))) +
@@ -452,47 +772,16 @@ CarveOctree CarveWithOctree(const RigCalibration& rig, const std::vector<CarveVi
   const Clock::time_point carve_start = Clock::now();
   const VoxelGrid grid = MakeVoxelGrid(options);
   const int depth = OctreeDepth(grid);
-
-  // The root's eight subtrees are built in parallel, each into its own array, then joined.
-  std::vector<CarveOctree::Node> nodes(1);
-  std::vector<int> undecided;
-  const Verdict root = JudgeAll(devices, AllDevices(devices), Corners(grid, Eigen::Vector3i::Zero(), 1 << depth),
-                                &undecided);
-  if (root != Verdict::kUndecided || depth == 0) {
-    nodes[0].state = root == Verdict::kEmpty ? VoxelState::kEmpty : VoxelState::kUnknown;
-  } else {
-    std::array<std::vector<CarveOctree::Node>, 8> subtrees;
-    const int half = 1 << (depth - 1);
-#pragma omp parallel for schedule(dynamic, 1)
-    for (int c = 0; c < 8; ++c) {
-      std::vector<CarveOctree::Node>& subtree = subtrees[static_cast<size_t>(c)];
-      subtree.resize(1);
-      BuildNode(grid, devices, undecided, half * Eigen::Vector3i(c & 1, c >> 1 & 1, c >> 2 & 1), depth - 1, 0,
-                &subtree);
-    }
-    bool same = true;
-    for (const auto& subtree : subtrees) {
-      same = same && subtree.size() == 1 && subtree[0].state == subtrees[0][0].state;
-    }
-    if (same) {
-      nodes[0].state = subtrees[0][0].state;
-    } else {
-      nodes.resize(9);
-      nodes[0].first_child = 1;
-      for (size_t c = 0; c < 8; ++c) {
-        const std::vector<CarveOctree::Node>& subtree = subtrees[c];
-        const size_t base = nodes.size();  // local index m >= 1 goes to base + m - 1
-        const auto remap = [base](CarveOctree::Node node) {
-          if (node.first_child != 0) node.first_child = static_cast<uint32_t>(base + node.first_child - 1);
-          return node;
-        };
-        nodes[1 + c] = remap(subtree[0]);
-        for (size_t m = 1; m < subtree.size(); ++m) nodes.push_back(remap(subtree[m]));
-      }
-    }
-  }
-  CarveOctree octree(grid, depth, std::move(nodes));
+  CarveOctree octree = BuildOctree(devices, grid, depth);
   local.seconds_carve = SecondsSince(carve_start);
+  if (options.shadow_carving) {
+    ShadowPasses(rig, views, options, grid, octree.ToDense(),
+                 [&](const std::vector<Device>& shadow_devices) {
+                   octree = BuildOctree(shadow_devices, grid, depth);
+                   return octree.ToDense();
+                 },
+                 &local);
+  }
   local.nodes = static_cast<int64_t>(octree.nodes().size());
   for (const CarveOctree::Node& node : octree.nodes()) local.leaves += node.first_child == 0 ? 1 : 0;
   const std::vector<VoxelState> dense = octree.ToDense();
@@ -511,19 +800,16 @@ std::vector<VoxelState> CarveDense(const RigCalibration& rig, const std::vector<
   local.seconds_evidence = SecondsSince(start);
   const Clock::time_point carve_start = Clock::now();
   const VoxelGrid grid = MakeVoxelGrid(options);
-  std::vector<VoxelState> states(static_cast<size_t>(grid.NumVoxels()), VoxelState::kUnknown);
-  const std::vector<int> all = AllDevices(devices);
-#pragma omp parallel for schedule(dynamic, 1)
-  for (int k = 0; k < grid.cells.z(); ++k) {
-    for (int j = 0; j < grid.cells.y(); ++j) {
-      for (int i = 0; i < grid.cells.x(); ++i) {
-        if (JudgeAll(devices, all, Corners(grid, Eigen::Vector3i(i, j, k), 1), nullptr) == Verdict::kEmpty) {
-          states[static_cast<size_t>(grid.Index(i, j, k))] = VoxelState::kEmpty;
-        }
-      }
-    }
-  }
+  std::vector<VoxelState> states = DenseStates(devices, grid);
   local.seconds_carve = SecondsSince(carve_start);
+  if (options.shadow_carving) {
+    ShadowPasses(rig, views, options, grid, states,
+                 [&](const std::vector<Device>& shadow_devices) {
+                   states = DenseStates(shadow_devices, grid);
+                   return states;
+                 },
+                 &local);
+  }
   local.nodes = grid.NumVoxels();
   local.unknown_voxels = std::count(states.begin(), states.end(), VoxelState::kUnknown);
   local.unknown_volume_mm3 = static_cast<double>(local.unknown_voxels) * std::pow(grid.voxel_mm, 3);

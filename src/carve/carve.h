@@ -8,6 +8,8 @@
 // eroded by `dilate_px` pixels first, so a silhouette or a mixed pixel at an edge never carves its neighbour's
 // surface. The volume is an octree (Szeliski 1993: test a cube against every view, subdivide where undecided);
 // CarveDense evaluates the same test on every finest voxel, for the benchmark and as a cross-check.
+// Optionally (CarveOptions::shadow_carving), projector-shadow pixels carve the carve voxels the projector would
+// light with respect to the carve (shadow carving, docs/carving.md).
 #pragma once
 
 #include <cstdint>
@@ -32,8 +34,19 @@ struct CarveOptions {
   double margin_mm = 1.0;  // free space ends this far before each decoded point (> 3 sigma of depth noise), mm
   int dilate_px = 1;       // free-depth images eroded by this many pixels (silhouettes, mixed pixels)
   bool use_projector = true;  // carve the projector ray to each decoded point too
+  // Shadow carving (docs/carving.md, anchors-volumetric.md §5): a view's projector-shadow pixels
+  // (CarveView::shadow) walk their camera ray front to back through the carve; a carve voxel that the projector
+  // would light with respect to the current carve (its 8 corners inside the projector's image, and the segment
+  // from it to the projector's centre free of the carve) cannot hold the first surface the ray meets, which is
+  // dark, so it is empty; the walk stops at the first carve voxel in shadow. Then the carve is rebuilt, for
+  // `shadow_passes` passes. Off by default: a false shadow (a dark albedo, a lit surface too dim for the
+  // threshold) carves true surface.
+  bool shadow_carving = false;
+  int shadow_passes = 2;              // rebuild passes (carving only lights more voxels)
+  double shadow_image_margin_px = 2;  // a voxel lit needs its corners this far inside the projector's image, px
 
   std::string Check() const;
+
 };
 
 // One view: its pose and its depth map.
@@ -46,6 +59,9 @@ struct CarveView {
   // comes within margin_mm of the box's floor (the plate), unless its own decoded point lies inside the box
   // (then the decode wins and the flag is ignored).
   cv::Mat background;
+  // Optional (empty: none): CV_8UC1 of the camera's size, non-zero where the camera sees projector shadow
+  // (ProjectorShadowMask, carve/projector_shadow.h); used when CarveOptions::shadow_carving is set.
+  cv::Mat shadow;
 };
 
 enum class VoxelState : uint8_t {
@@ -73,6 +89,9 @@ struct CarveStats {
   int views = 0;
   int64_t decoded_pixels = 0;      // over all views
   int64_t background_pixels = 0;   // pixels whose whole ray carves from CarveView::background, over all views
+  int64_t shadow_pixels = 0;       // projector-shadow pixels (CarveView::shadow) over all views
+  int64_t shadow_carving_pixels = 0;  // of them, those whose ray shadow carving emptied further (last pass)
+  double seconds_shadow = 0;       // the shadow walks, all passes
   int64_t nodes = 0;               // octree nodes (CarveOctree) or voxels (CarveDense)
   int64_t leaves = 0;              // octree leaves (CarveOctree)
   int64_t unknown_voxels = 0;      // finest voxels left in the carve
@@ -113,9 +132,10 @@ class CarveOctree {
 };
 
 // Builds the carve of `views` with the octree. Throws InputError (naming the view) for a view whose depth map is
-// not CV_32FC1 of the camera's size, or whose background mask is not CV_8UC1 of that size; a view without decoded
-// (or background) pixels is skipped with a warning (it proves nothing); no views at all, or none with decoded
-// pixels, is an InputError ("nothing to carve").
+// not CV_32FC1 of the camera's size, or whose background or shadow mask is not CV_8UC1 of that size; a view
+// without decoded (or background) pixels is skipped with a warning (it proves nothing); no views at all, or none
+// with decoded pixels, is an InputError ("nothing to carve"). With CarveOptions::shadow_carving the views' shadow
+// masks then carve in shadow_passes passes (CarveStats::shadow_*).
 CarveOctree CarveWithOctree(const RigCalibration& rig, const std::vector<CarveView>& views,
                             const CarveOptions& options, CarveStats* stats = nullptr);
 

@@ -11,8 +11,10 @@
 
 #include <gmock/gmock.h>
 #include <gtest/gtest.h>
+#include <opencv2/core.hpp>
 
 #include "carve/evaluate_model.h"
+#include "carve/projector_shadow.h"
 #include "geometry/turntable.h"
 #include "util/error.h"
 #include "util/test_util.h"
@@ -185,6 +187,133 @@ TEST(Carve, MoreMarginCarvesLessAndNoProjectorCarvesLess) {
   CarveWithOctree(rig, views, options, &camera_only);
   EXPECT_GT(wide.unknown_voxels, base.unknown_voxels);
   EXPECT_GT(camera_only.unknown_voxels, base.unknown_voxels);
+}
+
+// The camera pixels that see a surface point (sphere or wall) inside the projector's image but in its shadow: the
+// exact projector-shadow mask of RenderDepth's scene (attached shadow on the sphere, cast shadow on the wall).
+cv::Mat RenderShadow(const RigCalibration& rig, const Rigid3d& camera_from_turntable, const SphereScene& scene) {
+  const LensModel& camera = rig.camera;
+  const Eigen::Vector3d center = camera_from_turntable * Eigen::Vector3d::Zero();
+  const Eigen::Vector3d projector_center = Inverse(rig.projector_from_camera).translation;
+  cv::Mat shadow(camera.height, camera.width, CV_8UC1, cv::Scalar(0));
+  const auto first_hit = [&](const Eigen::Vector3d& origin, const Eigen::Vector3d& d, double* t) {
+    const Eigen::Vector3d f = origin - center;
+    const double a = d.squaredNorm(), b = f.dot(d), c = f.squaredNorm() - scene.radius * scene.radius;
+    const double disc = b * b - a * c;
+    if (disc < 0) return false;
+    *t = (-b - std::sqrt(disc)) / a;
+    return *t > 1e-9;
+  };
+  for (int y = 0; y < camera.height; ++y) {
+    for (int x = 0; x < camera.width; ++x) {
+      Eigen::Vector3d ray;
+      if (!camera.Unproject(Eigen::Vector2d(x, y), &ray)) continue;
+      double t = 0;
+      const Eigen::Vector3d point = first_hit(Eigen::Vector3d::Zero(), ray, &t) ? t * ray : scene.wall_depth_mm * ray;
+      Eigen::Vector2d q;
+      if (!rig.projector.Project(rig.projector_from_camera * point, &q) || !rig.projector.InImage(q)) continue;
+      double s = 0;
+      if (first_hit(projector_center, point - projector_center, &s) && s < 1 - 1e-6) shadow.at<uint8_t>(y, x) = 255;
+    }
+  }
+  return shadow;
+}
+
+// Shadow carving with the exact shadow masks: the sphere's attached shadow (where the light grazes the surface:
+// the hardest case for the rule) and its cast shadow on the wall. The carve still contains the sphere; it can only
+// shrink; the octree and the dense sweep still agree. Without the projector rays of the decoded points (the
+// evidence shadow carving overlaps most), the shadows carve more.
+TEST(Carve, ShadowCarvingKeepsTheSphere) {
+  const RigCalibration rig = SmallRig();
+  const SphereScene scene;
+  std::vector<CarveView> views = SphereViews(rig, kTiltedAxis, kSanitizedBuild ? 4 : 8, scene);
+  int64_t shadow_pixels = 0;
+  for (CarveView& view : views) {
+    view.shadow = RenderShadow(rig, view.camera_from_turntable, scene);
+    shadow_pixels += cv::countNonZero(view.shadow);
+  }
+  ASSERT_GT(shadow_pixels, 1000);
+  const VoxelGrid grid = MakeVoxelGrid(SphereCarveOptions());
+  std::vector<uint8_t> solid(static_cast<size_t>(grid.NumVoxels()), 0);
+  for (int k = 0; k < grid.cells.z(); ++k) {
+    for (int j = 0; j < grid.cells.y(); ++j) {
+      for (int i = 0; i < grid.cells.x(); ++i) {
+        const Eigen::Vector3d centre = grid.Corner(i, j, k) + Eigen::Vector3d::Constant(grid.voxel_mm / 2);
+        solid[static_cast<size_t>(grid.Index(i, j, k))] = centre.norm() < scene.radius ? 1 : 0;
+      }
+    }
+  }
+  const std::vector<Eigen::Vector3d> samples = SphereSamples(scene.radius, 20000);
+  for (const bool projector : {true, false}) {
+    CarveOptions options = SphereCarveOptions();
+    options.use_projector = projector;
+    CarveStats base_stats, shadow_stats, dense_stats;
+    const std::vector<VoxelState> base = CarveWithOctree(rig, views, options, &base_stats).ToDense();
+    options.shadow_carving = true;
+    const std::vector<VoxelState> carved = CarveWithOctree(rig, views, options, &shadow_stats).ToDense();
+    const std::vector<VoxelState> dense = CarveDense(rig, views, options, &dense_stats);
+    const CarveMetrics without = EvaluateCarve(grid, base, samples, solid);
+    const CarveMetrics with = EvaluateCarve(grid, carved, samples, solid);
+    std::printf("sphere, %zu views, projector rays %s: without shadow carving %lld voxels, IoU %.4f; with it "
+                "(%lld shadow pixels, %lld carve further) %lld voxels, IoU %.4f, containment %.4f %%, shadow walks "
+                "%.3f s\n",
+                views.size(), projector ? "on" : "off", static_cast<long long>(base_stats.unknown_voxels),
+                without.iou, static_cast<long long>(shadow_stats.shadow_pixels),
+                static_cast<long long>(shadow_stats.shadow_carving_pixels),
+                static_cast<long long>(shadow_stats.unknown_voxels), with.iou, 100 * with.containment,
+                shadow_stats.seconds_shadow);
+    EXPECT_EQ(with.samples_outside, 0) << "projector rays " << projector;
+    EXPECT_LE(shadow_stats.unknown_voxels, base_stats.unknown_voxels);
+    EXPECT_GE(with.iou, without.iou);
+    EXPECT_EQ(shadow_stats.shadow_pixels, shadow_pixels);
+    int64_t differ = 0;
+    for (size_t v = 0; v < dense.size(); ++v) differ += carved[v] != dense[v] ? 1 : 0;
+    EXPECT_EQ(differ, 0);
+    for (size_t v = 0; v < base.size(); ++v) {
+      if (base[v] == VoxelState::kEmpty) {
+        ASSERT_EQ(carved[v], VoxelState::kEmpty) << "voxel " << v;
+      }
+    }
+  }
+  // A shadow mask of another size names the view.
+  CarveView small = views[0];
+  small.view = 5;
+  small.shadow = cv::Mat(10, 10, CV_8UC1, cv::Scalar(0));
+  CarveOptions options = SphereCarveOptions();
+  options.shadow_carving = true;
+  EXPECT_THAT(InputErrorText([&] { CarveWithOctree(rig, {small}, options); }),
+              HasSubstr("view 5: its shadow mask is not a 320x256 8-bit image"));
+}
+
+// The shadow mask: dark under white (white - black below 0.03 of full scale), not decoded, eroded by a pixel; a
+// saturated white is never dark; frames of another size are an InputError naming the view.
+TEST(ProjectorShadowMask, DarkUndecodedAndEroded) {
+  cv::Mat black(40, 60, CV_8UC1, cv::Scalar(20)), white(40, 60, CV_8UC1, cv::Scalar(200));
+  white(cv::Rect(10, 10, 20, 20)).setTo(24);  // a shadow: 4 / 255 above black
+  white.at<uint8_t>(5, 50) = 22;              // one dark pixel alone: eroded away
+  cv::Mat depth(40, 60, CV_32FC1, cv::Scalar(std::numeric_limits<float>::quiet_NaN()));
+  depth.at<float>(20, 20) = 500;  // decoded inside the shadow: lit
+  const cv::Mat mask = ProjectorShadowMask(white, black, depth, ProjectorShadowOptions(), "view 2");
+  ASSERT_EQ(mask.type(), CV_8UC1);
+  EXPECT_EQ(mask.at<uint8_t>(15, 15), 255);
+  EXPECT_EQ(mask.at<uint8_t>(10, 10), 0);   // the shadow's border, eroded
+  EXPECT_EQ(mask.at<uint8_t>(20, 20), 0);   // decoded
+  EXPECT_EQ(mask.at<uint8_t>(21, 21), 0);   // next to the decoded pixel, eroded
+  EXPECT_EQ(mask.at<uint8_t>(5, 50), 0);
+  EXPECT_EQ(mask.at<uint8_t>(35, 50), 0);   // lit
+  // 18 x 18 inside the eroded square, less the 3 x 3 around the decoded pixel.
+  EXPECT_EQ(cv::countNonZero(mask), 18 * 18 - 9);
+  cv::Mat saturated = white.clone();
+  saturated.setTo(255);
+  cv::Mat saturated_black = black.clone();
+  saturated_black.setTo(253);
+  EXPECT_EQ(cv::countNonZero(ProjectorShadowMask(saturated, saturated_black, depth, ProjectorShadowOptions(), "v")),
+            0);
+  EXPECT_THAT(InputErrorText([&] {
+                ProjectorShadowMask(white, cv::Mat(10, 10, CV_8UC1, cv::Scalar(0)), depth, ProjectorShadowOptions(),
+                                    "view 2");
+              }),
+              HasSubstr("view 2: its black frame differs in size or type from its white frame"));
 }
 
 TEST(Carve, BadInput) {

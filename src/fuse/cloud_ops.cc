@@ -4,6 +4,7 @@
 #include <omp.h>
 
 #include <algorithm>
+#include <array>
 #include <cmath>
 #include <cstring>
 #include <limits>
@@ -360,6 +361,7 @@ std::string RegisterOptions::Check() const {
   STRIA_CHECK_OPTION_GT(transformation_epsilon, 0.0);
   STRIA_CHECK_OPTION_GE(reference_view, 0);
   STRIA_CHECK_OPTION_GE(convergence_mm, 0.0);
+  STRIA_CHECK_OPTION_GE(turntable_iterations, 1);
   return {};
 }
 
@@ -405,6 +407,223 @@ double PoseChangeMm(const Rigid3d& before, const Rigid3d& after, const OrientedC
   return worst;
 }
 
+// The turntable model of RegisterViews (RegistrationModel::kTurntable). Unknowns: theta = (alpha, beta) turning
+// the axis direction (u = u0 + alpha e1 + beta e2, normalised), (gamma, delta) moving its point across it
+// (p = p0 + gamma e1 + delta e2), then the angle (degrees) of every view but the reference.
+class TurntableModel {
+ public:
+  TurntableModel(const std::vector<Rigid3d>& initial, int reference) : reference_(reference) {
+    const int n = static_cast<int>(initial.size());
+    Eigen::Vector3d u = Eigen::Vector3d::Zero(), p = Eigen::Vector3d::Zero();
+    for (const Rigid3d& pose : initial) {
+      u += pose.rotation.col(2);
+      p += pose.translation;
+    }
+    u0_ = u.normalized();
+    p0_ = p / n;
+    e1_ = u0_.unitOrthogonal();
+    e2_ = u0_.cross(e1_);
+    const Eigen::Matrix3d r0 = CameraFromTurntable(TurntableAxis{p0_, u0_}, 0).rotation;
+    theta_ = Eigen::VectorXd::Zero(4 + n - 1);
+    angle0_.resize(static_cast<size_t>(n));
+    for (int k = 0; k < n; ++k) {
+      const Eigen::Matrix3d turn = r0.transpose() * initial[static_cast<size_t>(k)].rotation;
+      angle0_[static_cast<size_t>(k)] = std::atan2(turn(1, 0), turn(0, 0)) * 180 / kPi;
+    }
+  }
+
+  int Unknowns() const { return static_cast<int>(theta_.size()); }
+  // The unknown of view k's angle (-1 for the reference).
+  int AngleIndex(int k) const { return k == reference_ ? -1 : 4 + (k < reference_ ? k : k - 1); }
+  Eigen::VectorXd& theta() { return theta_; }
+
+  TurntableAxis Axis(const Eigen::VectorXd& theta) const {
+    return TurntableAxis{p0_ + theta[2] * e1_ + theta[3] * e2_, (u0_ + theta[0] * e1_ + theta[1] * e2_).normalized()};
+  }
+  double AngleDeg(const Eigen::VectorXd& theta, int k) const {
+    const int index = AngleIndex(k);
+    return angle0_[static_cast<size_t>(k)] + (index >= 0 ? theta[index] : 0.0);
+  }
+  Rigid3d CameraFromTurntableOf(const Eigen::VectorXd& theta, int k) const {
+    return CameraFromTurntable(Axis(theta), AngleDeg(theta, k));
+  }
+
+ private:
+  int reference_;
+  Eigen::Vector3d u0_, p0_, e1_, e2_;
+  std::vector<double> angle0_;
+  Eigen::VectorXd theta_;
+};
+
+// turntable_from_camera of one view as x -> a x + b, and its derivatives by the view's five unknowns (the four
+// of the axis, then its angle; central differences).
+struct ViewMap {
+  Eigen::Matrix3d a;
+  Eigen::Vector3d b;
+  std::array<Eigen::Matrix3d, 5> da;
+  std::array<Eigen::Vector3d, 5> db;
+};
+
+ViewMap MapOf(const TurntableModel& model, const Eigen::VectorXd& theta, int k) {
+  ViewMap map;
+  const Rigid3d base = Inverse(model.CameraFromTurntableOf(theta, k));
+  map.a = base.rotation;
+  map.b = base.translation;
+  const std::array<double, 5> steps{1e-6, 1e-6, 1e-4, 1e-4, 1e-4};  // rad-like, rad-like, mm, mm, degrees
+  for (int i = 0; i < 5; ++i) {
+    const int index = i < 4 ? i : model.AngleIndex(k);
+    if (index < 0) {
+      map.da[static_cast<size_t>(i)].setZero();
+      map.db[static_cast<size_t>(i)].setZero();
+      continue;
+    }
+    Eigen::VectorXd plus = theta, minus = theta;
+    plus[index] += steps[static_cast<size_t>(i)];
+    minus[index] -= steps[static_cast<size_t>(i)];
+    const Rigid3d p = Inverse(model.CameraFromTurntableOf(plus, k));
+    const Rigid3d m = Inverse(model.CameraFromTurntableOf(minus, k));
+    map.da[static_cast<size_t>(i)] = (p.rotation - m.rotation) / (2 * steps[static_cast<size_t>(i)]);
+    map.db[static_cast<size_t>(i)] = (p.translation - m.translation) / (2 * steps[static_cast<size_t>(i)]);
+  }
+  return map;
+}
+
+// A point of view `k` (camera frame) matched to a point of view `j` with its normal (camera frame of j).
+struct TurntableMatch {
+  int k, j;
+  Eigen::Vector3d x, y, n;
+};
+
+// Sum of squared point-to-plane distances of the matches at theta.
+double MatchCost(const TurntableModel& model, const Eigen::VectorXd& theta, int num_views,
+                 const std::vector<TurntableMatch>& matches) {
+  std::vector<Rigid3d> maps;
+  for (int k = 0; k < num_views; ++k) maps.push_back(Inverse(model.CameraFromTurntableOf(theta, k)));
+  double cost = 0;
+  for (const TurntableMatch& m : matches) {
+    const Rigid3d& tk = maps[static_cast<size_t>(m.k)];
+    const Rigid3d& tj = maps[static_cast<size_t>(m.j)];
+    const double r = (tj.rotation * m.n).dot(tk * m.x - tj * m.y);
+    cost += r * r;
+  }
+  return cost;
+}
+
+// Refines the poses of `thinned` (camera frame) as a turntable's (RegistrationModel::kTurntable).
+void RefineTurntable(const std::vector<OrientedCloud>& thinned, const RegisterOptions& options,
+                     RegisterResult* result) {
+  const int num_views = static_cast<int>(thinned.size());
+  TurntableModel model(result->camera_from_turntable, options.reference_view);
+  Eigen::VectorXd& theta = model.theta();
+  double lambda = 1e-4;
+  for (int round = 0; round < options.rounds; ++round) {
+    const double t = options.rounds == 1 ? 1.0 : static_cast<double>(round) / (options.rounds - 1);
+    const double distance = options.max_correspondence_mm *
+                            std::pow(options.final_correspondence_mm / options.max_correspondence_mm, t);
+    // Correspondences at the current poses: every view's points to the nearest point of the others.
+    std::vector<TurntableMatch> matches;
+    std::vector<Rigid3d> turntable_from_camera(static_cast<size_t>(num_views));
+    for (int k = 0; k < num_views; ++k) {
+      turntable_from_camera[static_cast<size_t>(k)] = Inverse(model.CameraFromTurntableOf(theta, k));
+    }
+    for (int k = 0; k < num_views; ++k) {
+      OrientedCloud target;
+      std::vector<std::pair<int, int>> origin;  // (view, point) of each target point
+      for (int j = 0; j < num_views; ++j) {
+        if (j == k) continue;
+        target.Append(TransformCloud(thinned[static_cast<size_t>(j)], turntable_from_camera[static_cast<size_t>(j)]));
+        for (size_t n = 0; n < thinned[static_cast<size_t>(j)].size(); ++n) origin.emplace_back(j, static_cast<int>(n));
+      }
+      if (target.size() == 0) continue;
+      pcl::KdTreeFLANN<pcl::PointNormal> tree;
+      tree.setInputCloud(ToPclNormal(target));
+      std::vector<int> index(1);
+      std::vector<float> dist2(1);
+      const OrientedCloud& source = thinned[static_cast<size_t>(k)];
+      for (size_t n = 0; n < source.size(); ++n) {
+        pcl::PointNormal q;
+        const Eigen::Vector3d x = source.points[n].cast<double>();
+        q.getVector3fMap() = (turntable_from_camera[static_cast<size_t>(k)] * x).cast<float>();
+        if (tree.nearestKSearch(q, 1, index, dist2) != 1 || static_cast<double>(dist2[0]) > distance * distance) {
+          continue;
+        }
+        const auto [j, m] = origin[static_cast<size_t>(index[0])];
+        const OrientedCloud& other = thinned[static_cast<size_t>(j)];
+        matches.push_back({k, j, source.points[n].cast<double>(), other.points[static_cast<size_t>(m)].cast<double>(),
+                           other.normals[static_cast<size_t>(m)].cast<double>()});
+      }
+    }
+    if (matches.empty()) {
+      ThrowInputError("registration", "the views share no points within " + std::to_string(distance) + " mm",
+                      "Check the turntable axis and the views' angles, or register with ICP");
+    }
+    std::vector<Rigid3d> before(static_cast<size_t>(num_views));
+    for (int k = 0; k < num_views; ++k) before[static_cast<size_t>(k)] = model.CameraFromTurntableOf(theta, k);
+    // Damped Gauss-Newton on these correspondences.
+    const int unknowns = model.Unknowns();
+    for (int iteration = 0; iteration < options.turntable_iterations; ++iteration) {
+      std::vector<ViewMap> maps;
+      for (int k = 0; k < num_views; ++k) maps.push_back(MapOf(model, theta, k));
+      Eigen::MatrixXd h = Eigen::MatrixXd::Zero(unknowns, unknowns);
+      Eigen::VectorXd g = Eigen::VectorXd::Zero(unknowns);
+      double cost = 0;
+      for (const TurntableMatch& m : matches) {
+        const ViewMap& mk = maps[static_cast<size_t>(m.k)];
+        const ViewMap& mj = maps[static_cast<size_t>(m.j)];
+        const Eigen::Vector3d normal = mj.a * m.n;  // its derivative is left out (Gauss-Newton on fixed planes)
+        const Eigen::Vector3d diff = (mk.a * m.x + mk.b) - (mj.a * m.y + mj.b);
+        const double r = normal.dot(diff);
+        cost += r * r;
+        // The residual's gradient: the axis's four unknowns act on both views, each angle on its own view.
+        std::array<int, 6> index{0, 1, 2, 3, model.AngleIndex(m.k), model.AngleIndex(m.j)};
+        std::array<double, 6> jacobian{};
+        for (int i = 0; i < 4; ++i) {
+          jacobian[static_cast<size_t>(i)] =
+              normal.dot(mk.da[static_cast<size_t>(i)] * m.x + mk.db[static_cast<size_t>(i)] -
+                         mj.da[static_cast<size_t>(i)] * m.y - mj.db[static_cast<size_t>(i)]);
+        }
+        jacobian[4] = normal.dot(mk.da[4] * m.x + mk.db[4]);
+        jacobian[5] = -normal.dot(mj.da[4] * m.y + mj.db[4]);
+        for (size_t a = 0; a < 6; ++a) {
+          if (index[a] < 0) continue;
+          g[index[a]] += jacobian[a] * r;
+          for (size_t b = 0; b < 6; ++b) {
+            if (index[b] >= 0) h(index[a], index[b]) += jacobian[a] * jacobian[b];
+          }
+        }
+      }
+      // Levenberg-Marquardt: accept a step that lowers the cost, else damp more.
+      bool accepted = false;
+      for (int attempt = 0; attempt < 10 && !accepted; ++attempt) {
+        Eigen::MatrixXd damped = h;
+        for (int i = 0; i < unknowns; ++i) damped(i, i) += lambda * h(i, i) + 1e-12;
+        const Eigen::VectorXd step = damped.ldlt().solve(-g);
+        const Eigen::VectorXd next = theta + step;
+        if (step.allFinite() && MatchCost(model, next, num_views, matches) < cost) {
+          theta = next;
+          lambda = std::max(lambda / 10, 1e-9);
+          accepted = true;
+        } else {
+          lambda *= 10;
+        }
+      }
+      if (!accepted) break;
+    }
+    double largest_change = 0;
+    for (int k = 0; k < num_views; ++k) {
+      result->camera_from_turntable[static_cast<size_t>(k)] = model.CameraFromTurntableOf(theta, k);
+      largest_change = std::max(largest_change, PoseChangeMm(before[static_cast<size_t>(k)],
+                                                             result->camera_from_turntable[static_cast<size_t>(k)],
+                                                             thinned[static_cast<size_t>(k)]));
+    }
+    result->rounds_run = round + 1;
+    if (round > 0 && largest_change < options.convergence_mm) break;
+  }
+  result->axis = model.Axis(theta);
+  result->turntable_deg.clear();
+  for (int k = 0; k < num_views; ++k) result->turntable_deg.push_back(model.AngleDeg(theta, k));
+}
+
 }  // namespace
 
 RegisterResult RegisterViews(const std::vector<OrientedCloud>& clouds_in_camera,
@@ -438,55 +657,59 @@ RegisterResult RegisterViews(const std::vector<OrientedCloud>& clouds_in_camera,
     return ToPclNormal(target);
   };
 
-  // 1. Grow from the reference: the unregistered view whose camera is nearest (turntable frame) to a registered
-  //    one is registered to the union of the registered views, at the widest correspondence distance, then at the
-  //    final one.
-  //    Registering every view to all the others at once lets each settle on a compromise of still-wrong poses,
-  //    and the reference's correction travels around the turntable one neighbour per round (far too slowly).
-  std::vector<char> registered(num_views, 0);
-  registered[options.reference_view] = 1;
-  for (int step = 1; step < num_views && options.grow_from_reference; ++step) {
-    int next = -1;
-    double best = std::numeric_limits<double>::infinity();
-    for (int i = 0; i < num_views; ++i) {
-      if (registered[i]) continue;
-      const Eigen::Vector3d centre_i = Inverse(poses[i]).translation;
-      for (int j = 0; j < num_views; ++j) {
-        if (!registered[j]) continue;
-        const double d = (Inverse(poses[j]).translation - centre_i).norm();
-        if (d < best) {
-          best = d;
-          next = i;
+  const std::vector<char> all(num_views, 1);
+  if (options.model == RegistrationModel::kTurntable) {
+    RefineTurntable(thinned, options, &result);
+  } else {
+    // 1. Grow from the reference: the unregistered view whose camera is nearest (turntable frame) to a registered
+    //    one is registered to the union of the registered views, at the widest correspondence distance, then at the
+    //    final one.
+    //    Registering every view to all the others at once lets each settle on a compromise of still-wrong poses,
+    //    and the reference's correction travels around the turntable one neighbour per round (far too slowly).
+    std::vector<char> registered(num_views, 0);
+    registered[options.reference_view] = 1;
+    for (int step = 1; step < num_views && options.grow_from_reference; ++step) {
+      int next = -1;
+      double best = std::numeric_limits<double>::infinity();
+      for (int i = 0; i < num_views; ++i) {
+        if (registered[i]) continue;
+        const Eigen::Vector3d centre_i = Inverse(poses[i]).translation;
+        for (int j = 0; j < num_views; ++j) {
+          if (!registered[j]) continue;
+          const double d = (Inverse(poses[j]).translation - centre_i).norm();
+          if (d < best) {
+            best = d;
+            next = i;
+          }
         }
       }
+      const pcl::PointCloud<pcl::PointNormal>::Ptr grown = union_of(registered, next);
+      poses[next] = IcpOnce(thinned[next], poses[next], grown, options.max_correspondence_mm,
+                            options.max_iterations, options.transformation_epsilon);
+      // Again at the final distance: at the wide one, the points beyond the edge of the part already registered
+      // (the views overlap only partly) pull toward that edge.
+      poses[next] = IcpOnce(thinned[next], poses[next], grown, options.final_correspondence_mm,
+                            options.max_iterations, options.transformation_epsilon);
+      registered[next] = 1;
     }
-    const pcl::PointCloud<pcl::PointNormal>::Ptr grown = union_of(registered, next);
-    poses[next] = IcpOnce(thinned[next], poses[next], grown, options.max_correspondence_mm,
-                          options.max_iterations, options.transformation_epsilon);
-    // Again at the final distance: at the wide one, the points beyond the edge of the part already registered
-    // (the views overlap only partly) pull toward that edge.
-    poses[next] = IcpOnce(thinned[next], poses[next], grown, options.final_correspondence_mm,
-                          options.max_iterations, options.transformation_epsilon);
-    registered[next] = 1;
-  }
 
-  // 2. Refine: every view but the reference to the union of all the others, with a correspondence distance that
-  //    shrinks geometrically to final_correspondence_mm; stop once no view moves by more than convergence_mm.
-  const std::vector<char> all(num_views, 1);
-  for (int round = 0; round < options.rounds; ++round) {
-    const double t = options.rounds == 1 ? 1.0 : static_cast<double>(round) / (options.rounds - 1);
-    const double distance = options.max_correspondence_mm *
-                            std::pow(options.final_correspondence_mm / options.max_correspondence_mm, t);
-    double largest_change = 0;
-    for (int i = 0; i < num_views; ++i) {
-      if (i == options.reference_view) continue;
-      const Rigid3d before = poses[i];
-      poses[i] = IcpOnce(thinned[i], poses[i], union_of(all, i), distance, options.max_iterations,
-                         options.transformation_epsilon);
-      largest_change = std::max(largest_change, PoseChangeMm(before, poses[i], thinned[i]));
+    // 2. Refine: every view but the reference to the union of all the others, with a correspondence distance that
+    //    shrinks geometrically to final_correspondence_mm; stop once no view moves by more than convergence_mm.
+    for (int round = 0; round < options.rounds; ++round) {
+      const double t = options.rounds == 1 ? 1.0 : static_cast<double>(round) / (options.rounds - 1);
+      const double distance = options.max_correspondence_mm *
+                              std::pow(options.final_correspondence_mm / options.max_correspondence_mm, t);
+      double largest_change = 0;
+      for (int i = 0; i < num_views; ++i) {
+        if (i == options.reference_view) continue;
+        const Rigid3d before = poses[i];
+        poses[i] = IcpOnce(thinned[i], poses[i], union_of(all, i), distance, options.max_iterations,
+                           options.transformation_epsilon);
+        largest_change = std::max(largest_change, PoseChangeMm(before, poses[i], thinned[i]));
+      }
+      result.rounds_run = round + 1;
+      if (round > 0 && largest_change < options.convergence_mm) break;
     }
-    result.rounds_run = round + 1;
-    if (round > 0 && largest_change < options.convergence_mm) break;
   }
 
   // 3. Residuals at the final distance, against the union of the others at the final poses.

@@ -13,6 +13,7 @@
 #include "geometry/lens_model.h"
 #include "geometry/mesh.h"
 #include "geometry/rigid3.h"
+#include "geometry/turntable.h"
 
 namespace stria {
 
@@ -88,7 +89,16 @@ FilteredView FilterView(const cv::Mat& points, const cv::Mat& confidence, const 
 // that fit and each is thinned on its own, so any leaf size works. Voxels are aligned to multiples of leaf_mm.
 OrientedCloud VoxelDownsample(const OrientedCloud& cloud, double leaf_mm);
 
+// How RegisterViews refines the poses (docs/fusion.md, *Registration*).
+enum class RegistrationModel {
+  kIcp,        // free 6-DOF point-to-plane ICP per view (pcl::IterativeClosestPointWithNormals)
+  kTurntable,  // one turntable axis (direction and point) and one angle per view, refined jointly over all views
+               // (point-to-plane Gauss-Newton with Levenberg-Marquardt damping); the poses stay a turntable's
+};
+
 struct RegisterOptions {
+  RegistrationModel model = RegistrationModel::kIcp;
+  int turntable_iterations = 5;  // kTurntable: Gauss-Newton steps per round (per set of correspondences)
   double leaf_mm = 1.0;  // clouds are thinned to this voxel size for ICP
   // Correspondences farther apart than this are rejected (PCL's default is no rejection at all). The distance
   // shrinks geometrically from max_correspondence_mm in the first round to final_correspondence_mm in the last.
@@ -110,6 +120,10 @@ struct RegisterResult {
   std::vector<double> rms_mm;                  // final point-to-point RMS of each view's correspondences (0 for the reference)
   std::vector<int> correspondences;            // points of each view within final_correspondence_mm of the others
   int rounds_run = 0;                          // passes over all views made before convergence
+  // kTurntable: the refined axis (camera frame) and each view's angle; camera_from_turntable[k] is
+  // CameraFromTurntable(axis, turntable_deg[k]).
+  TurntableAxis axis;
+  std::vector<double> turntable_deg;
 };
 
 // Refines the poses of views whose clouds (camera frame, normals facing the camera) start at
@@ -118,6 +132,15 @@ struct RegisterResult {
 // of the views registered before it), then refined in rounds (every view but the reference to the union of all
 // the others) with a shrinking correspondence distance until no view moves by more than convergence_mm.
 // Throws InputError when a cloud is empty or the options are invalid.
+//
+// With RegistrationModel::kTurntable the poses are a turntable's instead: the initial poses give the axis (the
+// mean of their turntable z axes in the camera frame; the mean of their origins, which lie on it) and each view's
+// angle (about it, from CameraFromTurntable's frame at angle 0); then rounds of correspondences (every view's
+// thinned points to the nearest point of the other views within the round's distance, shrinking as above) and
+// turntable_iterations damped Gauss-Newton steps on the sum of squared point-to-plane distances over all views
+// at once, in 4 + (views - 1) unknowns: the axis direction (2), the axis point across the axis (2; along the axis
+// it only names the frame's origin) and the angles of all views but the reference (its angle fixes the frame's
+// turn about the axis). Rounds end as for ICP.
 RegisterResult RegisterViews(const std::vector<OrientedCloud>& clouds_in_camera,
                              const std::vector<Rigid3d>& initial_camera_from_turntable,
                              const RegisterOptions& options = {});

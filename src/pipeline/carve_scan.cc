@@ -1,5 +1,6 @@
 #include "pipeline/carve_scan.h"
 
+#include <algorithm>
 #include <chrono>
 #include <cmath>
 #include <cstdio>
@@ -44,6 +45,11 @@ void WriteCarveReport(const std::string& path, const CarveScanSummary& s) {
   json.Add("z", s.carve.box_max_mm.z()).EndObject();
   json.Add("voxel_mm", s.carve.voxel_mm).Add("margin_mm", s.carve.margin_mm).Add("dilate_px", s.carve.dilate_px);
   json.Add("use_projector", s.carve.use_projector);
+  json.Add("shadow_carving", s.carve.shadow_carving);
+  if (s.carve.shadow_carving) {
+    json.Add("shadow_passes", s.carve.shadow_passes).Add("shadow_pixels", s.stats.shadow_pixels);
+    json.Add("shadow_carving_pixels", s.stats.shadow_carving_pixels);
+  }
   json.Add("decoded_pixels", s.stats.decoded_pixels);
   json.Add("empty_scene_patterns", s.empty_scene_patterns).Add("background_pixels", s.stats.background_pixels);
   json.Add("octree_nodes", s.stats.nodes).Add("octree_leaves", s.stats.leaves);
@@ -58,7 +64,8 @@ void WriteCarveReport(const std::string& path, const CarveScanSummary& s) {
     json.EndObject();
   }
   json.BeginObject("seconds");
-  json.Add("evidence", s.stats.seconds_evidence).Add("carve", s.stats.seconds_carve).Add("total", s.seconds_total);
+  json.Add("evidence", s.stats.seconds_evidence).Add("carve", s.stats.seconds_carve);
+  json.Add("shadow", s.stats.seconds_shadow).Add("total", s.seconds_total);
   json.EndObject();
   json.EndObject();
   WriteFileAtomic(path, json.str());
@@ -78,6 +85,10 @@ std::string CarveScanOptions::Check() const {
     const std::string violation = empty_scene.Check();
     if (!violation.empty()) return "empty_scene: " + violation;
   }
+  if (carve.shadow_carving) {
+    const std::string violation = shadow.Check();
+    if (!violation.empty()) return "shadow: " + violation;
+  }
   return "";
 }
 
@@ -93,6 +104,12 @@ std::string CarveScanSummary::BriefReport() const {
     std::snprintf(line, sizeof(line),
                   "\n  empty scene (%d frames): %lld background pixels carve their ray through the box",
                   empty_scene_patterns, static_cast<long long>(stats.background_pixels));
+    out << line;
+  }
+  if (carve.shadow_carving) {
+    std::snprintf(line, sizeof(line), "\n  shadow carving (%d passes): %lld shadow pixels, %lld carve further",
+                  carve.shadow_passes, static_cast<long long>(stats.shadow_pixels),
+                  static_cast<long long>(stats.shadow_carving_pixels));
     out << line;
   }
   if (has_truth) {
@@ -134,26 +151,47 @@ CarveScanSummary CarveScan(const std::string& path, const std::string& out_folde
   std::vector<CarveView> views;
   for (const TurntableView& view : scan.views) {
     (view.decoded_pixels > 0 ? summary.views : summary.views_without_points).push_back(view.view);
-    views.push_back({view.view, view.camera_from_turntable, view.depth, cv::Mat()});
+    views.push_back({view.view, view.camera_from_turntable, view.depth, cv::Mat(), cv::Mat()});
   }
 
+  int white = -1, black = -1;
+  const int num_patterns = NumPatterns(manifest.patterns);
+  for (int i = 0; i < num_patterns; ++i) {
+    const std::string name = PatternName(manifest.patterns, i);
+    if (name == "white") white = i;
+    if (name == "black") black = i;
+  }
   if (options.use_empty_scene && !manifest.empty_scene.empty()) {
     LogHeading("empty scene");
     const Session session = Session::Open(session_folder.string());
     const std::vector<cv::Mat> empty = session.ReadEmptyScene();
-    int white = -1, black = -1;
-    const int num_patterns = NumPatterns(manifest.patterns);
-    for (int i = 0; i < num_patterns; ++i) {
-      const std::string name = PatternName(manifest.patterns, i);
-      if (name == "white") white = i;
-      if (name == "black") black = i;
-    }
     for (const cv::Mat& frame : empty) summary.empty_scene_patterns += frame.empty() ? 0 : 1;
     Progress progress("Comparing views with the empty scene", static_cast<int64_t>(views.size()));
     for (size_t k = 0; k < views.size(); ++k) {
       const std::string where = session_folder.string() + " view " + std::to_string(views[k].view);
       views[k].background =
           EmptySceneBackground(session.ReadView(views[k].view), empty, white, black, options.empty_scene, where);
+      progress.Update(static_cast<int64_t>(k + 1));
+    }
+    progress.Finish();
+  }
+  if (carve.shadow_carving) {
+    if (white < 0) {
+      ThrowInputError(session_folder.string() + "/session.yaml",
+                      "its pattern sequence has no all-white frame, which shadow carving needs",
+                      "Record with a sequence that has a white frame, or carve without --shadow-carving");
+    }
+    const Session session = Session::Open(session_folder.string());
+    Progress progress("Finding the projector's shadows", static_cast<int64_t>(views.size()));
+    for (size_t k = 0; k < views.size(); ++k) {
+      const std::string where = session_folder.string() + " view " + std::to_string(views[k].view);
+      const std::vector<cv::Mat> frames = session.ReadView(views[k].view);
+      if (static_cast<int>(frames.size()) <= std::max(white, black)) {
+        ThrowInputError(where, "has fewer frames than its pattern sequence", "Record the view's whole sequence");
+      }
+      const cv::Mat& white_frame = frames.at(static_cast<size_t>(white));
+      const cv::Mat black_frame = black >= 0 ? frames.at(static_cast<size_t>(black)) : cv::Mat();
+      views[k].shadow = ProjectorShadowMask(white_frame, black_frame, views[k].depth, options.shadow, where);
       progress.Update(static_cast<int64_t>(k + 1));
     }
     progress.Finish();

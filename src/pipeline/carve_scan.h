@@ -9,6 +9,7 @@
 #include "carve/carve.h"
 #include "carve/empty_scene.h"
 #include "carve/evaluate_model.h"
+#include "carve/projector_shadow.h"
 #include "pipeline/reconstruct.h"
 
 namespace stria {
@@ -27,6 +28,9 @@ struct CarveScanOptions {
   // compared with it and the pixels proven background carve their whole ray (carve/empty_scene.h).
   bool use_empty_scene = true;
   EmptySceneOptions empty_scene;
+  // With carve.shadow_carving: each view's projector-shadow pixels, from its own white and black frames
+  // (ProjectorShadowMask), walk their rays through the carve (docs/carving.md, *Shadow carving*).
+  ProjectorShadowOptions shadow;
   double sample_spacing_mm = 0.5;  // spacing of the true surface samples for containment
 
   std::string Check() const;

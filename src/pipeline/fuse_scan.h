@@ -16,7 +16,14 @@
 namespace stria {
 
 struct FuseScanOptions {
-  FuseOptions fuse;            // its box is replaced by the working box below
+  // Its box is replaced by the working box below. Registration is the turntable's by default (one axis and an
+  // angle per view, RegistrationModel::kTurntable): a session's views are a turntable's, and on the check
+  // it recovers the axis as well (docs/fusion.md, *Registration*); kIcp frees every view.
+  FuseOptions fuse = [] {
+    FuseOptions options;
+    options.registration.model = RegistrationModel::kTurntable;
+    return options;
+  }();
   // The working box (turntable frame): |x|, |y| <= box_radius_mm about the axis; z from plate_clearance_mm above
   // the plate (the manifest's plate_z_mm, else from -box_height_mm / 2) up to the box's top.
   double box_radius_mm = 100;
@@ -48,6 +55,9 @@ struct FuseScanSummary {
   FuseResult fuse;
   bool has_truth = false;
   ModelMetrics metrics;
+  // Model -> truth for the measured surface (faces whose three vertices are measured, FuseResult::vertex_observed)
+  // and for the hole filling (the other faces) apart; `metrics` mixes them.
+  DistanceSummary accuracy_measured, accuracy_fill;
   std::vector<std::string> error_pictures;  // paths written (empty without truth)
   double seconds_total = 0;
   std::string BriefReport() const;
