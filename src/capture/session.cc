@@ -165,6 +165,7 @@ CameraInfo ParseCamera(MapReader& reader) {
     reader.Fail("channels",
                 "camera.channels = " + std::to_string(camera.channels) + "; must be 1 (grey) or 3 (BGR)");
   }
+  camera.pixel_format = reader.Optional<std::string>("pixel_format", camera.pixel_format, "a string");
   camera.exposure_us = reader.Optional<double>("exposure_us", camera.exposure_us, "a number");
   camera.gain = reader.Optional<double>("gain", camera.gain, "a number");
   reader.WarnAboutUnknownKeys();
@@ -363,6 +364,7 @@ std::string ManifestToYaml(const SessionManifest& manifest) {
   out << YAML::Key << "height" << YAML::Value << camera.height;
   out << YAML::Key << "bit_depth" << YAML::Value << camera.bit_depth;
   out << YAML::Key << "channels" << YAML::Value << camera.channels;
+  if (!camera.pixel_format.empty()) out << YAML::Key << "pixel_format" << YAML::Value << camera.pixel_format;
   out << YAML::Key << "exposure_us" << YAML::Value << DoubleText(camera.exposure_us);
   out << YAML::Key << "gain" << YAML::Value << DoubleText(camera.gain);
   out << YAML::EndMap;

@@ -21,6 +21,9 @@ struct CameraInfo {
   int height = 0;              // pixels
   int bit_depth = 8;           // 8 or 16
   int channels = 1;            // 1 grey, 3 BGR
+  // The V4L2 pixel format the frames were captured in ("YUYV", "RGGB", ...; how a colour camera sampled colour,
+  // which the colour-stripe decoder models); "" = unknown or simulated (every channel at every pixel).
+  std::string pixel_format;
   double exposure_us = -1;     // -1 = unknown
   double gain = -1;            // -1 = unknown
 };

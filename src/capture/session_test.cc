@@ -172,6 +172,7 @@ TEST(ManifestTest, YamlRoundTripKeepsEveryField) {
   manifest.camera.id = "/dev/video0 (Logitech C920, serial 12: AB)";
   manifest.camera.exposure_us = 8333.25;
   manifest.camera.gain = 0.1;
+  manifest.camera.pixel_format = "RGGB";
   manifest.projector.id = "null";
   manifest.status = SessionStatus::kPartial;
   manifest.status_reason = "camera unplugged: /dev/video0";
@@ -197,6 +198,8 @@ TEST(ManifestTest, YamlRoundTripKeepsEveryField) {
   EXPECT_EQ(back.camera.height, kCameraHeight);
   EXPECT_EQ(back.camera.bit_depth, 16);
   EXPECT_EQ(back.camera.channels, 3);
+  EXPECT_EQ(back.camera.pixel_format, "RGGB");
+  EXPECT_EQ(ParseManifest(ManifestToYaml(TestManifest(16, 3)), "memory").camera.pixel_format, "");  // unknown
   EXPECT_EQ(back.camera.exposure_us, 8333.25);
   EXPECT_EQ(back.camera.gain, 0.1);  // exact: doubles are written in their shortest round-trip form
   EXPECT_EQ(back.projector.id, "null");

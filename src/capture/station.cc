@@ -139,7 +139,8 @@ StationConfig ParseStationConfig(const std::string& yaml_text, const std::string
   projector.Get("device", &config.v4l2_output.device, "a path (v4l2_output: the output node)");
   projector.Get("width", &config.v4l2_output.width, "an integer (pixels)");
   projector.Get("height", &config.v4l2_output.height, "an integer (pixels)");
-  projector.Get("pixel_formats", &config.v4l2_output.pixel_formats, "a list of fourcc codes (GREY, YUYV)");
+  projector.Get("pixel_formats", &config.v4l2_output.pixel_formats,
+                "a list of fourcc codes (GREY, YUYV, RGB3, BGR3, XR24)");
   projector.Get("buffers", &config.v4l2_output.num_buffers, "an integer");
   projector.Get("show_timeout_ms", &config.v4l2_output.show_timeout_ms, "an integer (ms)");
   projector.WarnUnknown();

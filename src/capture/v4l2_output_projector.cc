@@ -26,7 +26,22 @@ std::string CString(const uint8_t* text, size_t size) {
   return std::string(begin, strnlen(begin, size));
 }
 
-bool IsWritable(uint32_t fourcc) { return fourcc == V4L2_PIX_FMT_GREY || fourcc == V4L2_PIX_FMT_YUYV; }
+bool IsRgb(uint32_t fourcc) {
+  return fourcc == V4L2_PIX_FMT_RGB24 || fourcc == V4L2_PIX_FMT_BGR24 || fourcc == V4L2_PIX_FMT_XBGR32;
+}
+
+bool IsWritable(uint32_t fourcc) {
+  return fourcc == V4L2_PIX_FMT_GREY || fourcc == V4L2_PIX_FMT_YUYV || IsRgb(fourcc);
+}
+
+int BytesPerPixel(uint32_t fourcc) {
+  switch (fourcc) {
+    case V4L2_PIX_FMT_YUYV: return 2;
+    case V4L2_PIX_FMT_RGB24: case V4L2_PIX_FMT_BGR24: return 3;
+    case V4L2_PIX_FMT_XBGR32: return 4;
+    default: return 1;
+  }
+}
 
 }  // namespace
 
@@ -34,9 +49,10 @@ std::string V4l2OutputProjectorOptions::Check() const {
   STRIA_CHECK_OPTION(!device.empty(), "device is empty; give the output node (/dev/videoN)");
   STRIA_CHECK_OPTION_GT(width, 0);
   STRIA_CHECK_OPTION_GT(height, 0);
-  STRIA_CHECK_OPTION(!pixel_formats.empty(), "pixel_formats is empty; give GREY and/or YUYV");
+  STRIA_CHECK_OPTION(!pixel_formats.empty(), "pixel_formats is empty; give GREY, YUYV, RGB3, BGR3 or XR24");
   for (const std::string& f : pixel_formats) {
-    STRIA_CHECK_OPTION(IsWritable(StringToFourcc(f)), "pixel format '" + f + "' cannot be written; use GREY or YUYV");
+    STRIA_CHECK_OPTION(IsWritable(StringToFourcc(f)),
+                       "pixel format '" + f + "' cannot be written; use GREY, YUYV, RGB3, BGR3 or XR24");
   }
   STRIA_CHECK_OPTION_GE(num_buffers, 2);
   STRIA_CHECK_OPTION(num_buffers <= 8, "num_buffers must be at most 8");
@@ -106,8 +122,11 @@ void V4l2OutputProjector::Configure() {
     offered.push_back(desc.pixelformat);
   }
   uint32_t chosen = 0;
+  bool any_rgb_asked = false;
   for (const std::string& name : options_.pixel_formats) {
     const uint32_t f = StringToFourcc(name);
+    if (options_.colour && !IsRgb(f)) continue;  // colour patterns need an RGB format
+    any_rgb_asked = true;
     if (std::find(offered.begin(), offered.end(), f) != offered.end()) {
       chosen = f;
       break;
@@ -116,9 +135,18 @@ void V4l2OutputProjector::Configure() {
   if (chosen == 0) {
     std::string list;
     for (uint32_t f : offered) list += (list.empty() ? "" : " ") + FourccToString(f);
+    if (options_.colour) {
+      ThrowInputError(options_.device,
+                      "colour patterns (colour stripes) need an RGB output format, but " +
+                          std::string(any_rgb_asked ? "it offers none of those asked for"
+                                                    : "projector.pixel_formats names none (RGB3, BGR3, XR24)") +
+                          " (it has: " + (list.empty() ? std::string("none") : list) + ")",
+                      any_rgb_asked ? "Use an output that takes RGB3, BGR3 or XR24, or project Gray code"
+                                    : "Add RGB3, BGR3 or XR24 to projector.pixel_formats in the station file");
+    }
     ThrowInputError(options_.device, "offers none of the pixel formats asked for (it has: " +
                                          (list.empty() ? std::string("none") : list) + ")",
-                    "Stria writes GREY or YUYV; use an output that takes one of them");
+                    "Stria writes GREY, YUYV, RGB3, BGR3 or XR24; use an output that takes one of them");
   }
   v4l2_format fmt{};
   fmt.type = V4L2_BUF_TYPE_VIDEO_OUTPUT;
@@ -128,14 +156,14 @@ void V4l2OutputProjector::Configure() {
   fmt.fmt.pix.field = V4L2_FIELD_NONE;
   if (const int r = Xioctl(VIDIOC_S_FMT, &fmt); r < 0) ThrowSystemError("VIDIOC_S_FMT", r);
   fourcc_ = fmt.fmt.pix.pixelformat;  // what the driver chose
-  if (!IsWritable(fourcc_)) {
+  if (!IsWritable(fourcc_) || (options_.colour && !IsRgb(fourcc_))) {
     ThrowInputError(options_.device, "the driver chose pixel format " + FourccToString(fourcc_) +
                                          ", which Stria cannot write", "Ask for another format");
   }
   fourcc_name_ = FourccToString(fourcc_);
   width_ = static_cast<int>(fmt.fmt.pix.width);
   height_ = static_cast<int>(fmt.fmt.pix.height);
-  const int bytes_per_pixel = fourcc_ == V4L2_PIX_FMT_YUYV ? 2 : 1;
+  const int bytes_per_pixel = BytesPerPixel(fourcc_);
   bytesperline_ = std::max(static_cast<int>(fmt.fmt.pix.bytesperline), width_ * bytes_per_pixel);
   sizeimage_ = std::max<size_t>(fmt.fmt.pix.sizeimage, static_cast<size_t>(bytesperline_) * height_);
   if (width_ <= 0 || height_ <= 0) ThrowInputError(options_.device, "the driver gave an empty output format");
@@ -233,6 +261,24 @@ void V4l2OutputProjector::Load(const std::vector<cv::Mat>& patterns) {
   }
   images_.clear();
   for (const cv::Mat& pattern : patterns) {
+    if (IsRgb(fourcc_)) {
+      cv::Mat bgr = pattern;
+      if (pattern.type() == CV_8UC1) cv::cvtColor(pattern, bgr, cv::COLOR_GRAY2BGR);
+      std::vector<uint8_t> bytes(sizeimage_, 0);
+      const int step = BytesPerPixel(fourcc_);
+      const bool rgb_order = fourcc_ == V4L2_PIX_FMT_RGB24;  // RGB3: R G B; BGR3 and XR24: B G R (X)
+      for (int y = 0; y < height_; ++y) {
+        const uint8_t* row = bgr.ptr<uint8_t>(y);
+        uint8_t* out = bytes.data() + static_cast<size_t>(y) * bytesperline_;
+        for (int x = 0; x < width_; ++x, row += 3, out += step) {
+          out[0] = rgb_order ? row[2] : row[0];
+          out[1] = row[1];
+          out[2] = rgb_order ? row[0] : row[2];
+        }
+      }
+      images_.push_back(std::move(bytes));
+      continue;
+    }
     cv::Mat grey = pattern;
     if (pattern.type() == CV_8UC3) cv::cvtColor(pattern, grey, cv::COLOR_BGR2GRAY);
     std::vector<uint8_t> bytes(sizeimage_, fourcc_ == V4L2_PIX_FMT_YUYV ? 128 : 0);

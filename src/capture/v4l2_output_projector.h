@@ -11,7 +11,8 @@
 // it (at most num_buffers - 1) are shown first: this queue depth is part of the latency the sync policy's
 // `latency_ms` must cover (MeasureLatency measures it with the rest).
 //
-// Errors: a path that does not open, a node without VIDEO_OUTPUT + STREAMING, no pixel format of the list, or a
+// Errors: a path that does not open, a node without VIDEO_OUTPUT + STREAMING, no pixel format of the list (with
+// `colour`: no RGB format), or a
 // failing ioctl give InputError naming the device and what to do. ENODEV or POLLERR/POLLHUP in the feeder end it;
 // the next Show() throws InputError "<device>: output disconnected (ENODEV) ...". A Show() whose pattern the
 // output does not take within show_timeout_ms throws InputError (the output stalled).
@@ -37,9 +38,14 @@ struct V4l2OutputProjectorOptions {
   std::string device;  // the output node, /dev/videoN
   int width = 1280;    // pixels requested; the driver's choice is used (Info().width)
   int height = 720;    // pixels requested
-  // Pixel formats in order of preference; the first the output offers is used. GREY (8-bit) or YUYV (the
-  // pattern as luma, chroma 128). Colour patterns are written as their grey (BT.601 luma).
-  std::vector<std::string> pixel_formats = {"GREY", "YUYV"};
+  // Pixel formats in order of preference; the first the output offers is used. GREY (8-bit), YUYV (the
+  // pattern as luma, chroma 128), RGB3 (RGB24: bytes R G B), BGR3 (BGR24: B G R), XR24 (XBGR32: B G R and an
+  // unused byte). On GREY and YUYV colour patterns are written as their grey (BT.601 luma); on the RGB formats
+  // grey patterns as equal channels.
+  std::vector<std::string> pixel_formats = {"GREY", "YUYV", "RGB3", "BGR3", "XR24"};
+  // Colour patterns (colour stripes): only the RGB formats of pixel_formats are tried, and an output that
+  // offers none of them (or a list without one) is refused naming what it offers.
+  bool colour = false;
   int num_buffers = 3;           // mmap buffers, in [2, 8]; fewer = less queue latency
   int show_timeout_ms = 2000;    // longest wait for the output to take a pattern, in milliseconds
 

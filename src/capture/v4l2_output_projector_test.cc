@@ -81,7 +81,9 @@ class FakeOutputIo final : public V4l2Io {
         if (fmt->type != V4L2_BUF_TYPE_VIDEO_OUTPUT) return -EINVAL;
         if (!buffers_.empty()) return -EBUSY;
         fourcc_ = fmt->fmt.pix.pixelformat;
-        const int bpp = fourcc_ == V4L2_PIX_FMT_YUYV ? 2 : 1;
+        int bpp = fourcc_ == V4L2_PIX_FMT_YUYV ? 2 : 1;
+        if (fourcc_ == V4L2_PIX_FMT_RGB24 || fourcc_ == V4L2_PIX_FMT_BGR24) bpp = 3;
+        if (fourcc_ == V4L2_PIX_FMT_XBGR32) bpp = 4;
         fmt->fmt.pix.width = static_cast<uint32_t>(options_.width);
         fmt->fmt.pix.height = static_cast<uint32_t>(options_.height);
         fmt->fmt.pix.bytesperline = static_cast<uint32_t>(options_.width * bpp + options_.row_padding);
@@ -381,6 +383,96 @@ TEST(V4l2OutputProjectorTest, ColourPatternsAreWrittenAsTheirGrey) {
   const cv::Mat luma = Luma(io.displayed()[0], "GREY", 160, 120, projector.bytesperline());
   EXPECT_EQ(luma.at<uint8_t>(60, 10), 0);
   EXPECT_EQ(luma.at<uint8_t>(60, 150), 255);
+}
+
+// With `colour`, colour patterns are written in an RGB format, byte for byte in its channel order; grey
+// patterns on it get equal channels; an output (or a list) without an RGB format is refused, naming it.
+TEST(V4l2OutputProjectorTest, ColourPatternsAreShownInColourOnAnRgbFormat) {
+  struct Case {
+    uint32_t fourcc;
+    const char* name;
+    int bytes_per_pixel;
+    int red, green, blue;  // byte offsets in a pixel
+  };
+  for (const Case& c : {Case{V4L2_PIX_FMT_RGB24, "RGB3", 3, 0, 1, 2}, Case{V4L2_PIX_FMT_BGR24, "BGR3", 3, 2, 1, 0},
+                        Case{V4L2_PIX_FMT_XBGR32, "XR24", 4, 2, 1, 0}}) {
+    SCOPED_TRACE(c.name);
+    FakeOutputIo::Options fake;
+    fake.formats = {V4L2_PIX_FMT_GREY, V4L2_PIX_FMT_YUYV, c.fourcc};
+    FakeOutputIo io(fake);
+    V4l2OutputProjectorOptions options = Options("GREY");
+    options.pixel_formats = {"GREY", "YUYV", "RGB3", "BGR3", "XR24"};
+    options.colour = true;
+    V4l2OutputProjector projector(options, &io, nullptr);
+    EXPECT_EQ(projector.fourcc(), c.name);  // GREY and YUYV are skipped for colour
+    cv::Mat colour(120, 160, CV_8UC3);
+    cv::RNG rng(3);
+    rng.fill(colour, cv::RNG::UNIFORM, 0, 256);
+    cv::Mat grey(120, 160, CV_8UC1);
+    rng.fill(grey, cv::RNG::UNIFORM, 0, 256);
+    projector.Load({colour, grey});
+    projector.Show(0);
+    std::atomic<bool> stop{false};
+    std::thread display([&] {
+      while (!stop) io.Tick();
+    });
+    for (int k = 0; k < 2; ++k) {
+      if (k > 0) projector.Show(k);
+      // The display shows the queue ahead of pattern k first: wait until pattern k's bytes are displayed.
+      const cv::Mat& expected = k == 0 ? colour : grey;
+      const auto matches = [&](const std::vector<uint8_t>& bytes) {
+        for (int y = 0; y < 120; ++y) {
+          for (int x = 0; x < 160; ++x) {
+            const uint8_t* pixel = bytes.data() + static_cast<size_t>(y) * projector.bytesperline() +
+                                   static_cast<size_t>(c.bytes_per_pixel) * x;
+            const cv::Vec3b bgr = k == 0 ? expected.at<cv::Vec3b>(y, x)
+                                         : cv::Vec3b::all(expected.at<uint8_t>(y, x));
+            if (pixel[c.red] != bgr[2] || pixel[c.green] != bgr[1] || pixel[c.blue] != bgr[0]) return false;
+          }
+        }
+        return true;
+      };
+      bool found = false;
+      for (int attempt = 0; attempt < 5000 && !found; ++attempt) {
+        const std::vector<std::vector<uint8_t>> shown = io.displayed();
+        found = !shown.empty() && matches(shown.back());
+        if (!found) std::this_thread::sleep_for(std::chrono::milliseconds(1));
+      }
+      EXPECT_TRUE(found) << "pattern " << k << " never displayed exactly";
+    }
+    stop = true;
+    display.join();
+  }
+  // Only grey formats: refused, naming the device and what it offers.
+  {
+    FakeOutputIo io({});
+    V4l2OutputProjectorOptions options = Options("GREY");
+    options.pixel_formats = {"GREY", "YUYV", "RGB3"};
+    options.colour = true;
+    try {
+      V4l2OutputProjector projector(options, &io, nullptr);
+      FAIL() << "no error";
+    } catch (const InputError& e) {
+      EXPECT_THAT(e.what(), HasSubstr("/dev/video1: colour patterns (colour stripes) need an RGB output format, but "
+                                      "it offers none of those asked for (it has: GREY YUYV)"));
+      EXPECT_THAT(e.what(), HasSubstr("or project Gray code"));
+    }
+  }
+  // A list without an RGB format.
+  {
+    FakeOutputIo::Options fake;
+    fake.formats = {V4L2_PIX_FMT_GREY, V4L2_PIX_FMT_RGB24};
+    FakeOutputIo io(fake);
+    V4l2OutputProjectorOptions options = Options("GREY");
+    options.colour = true;
+    try {
+      V4l2OutputProjector projector(options, &io, nullptr);
+      FAIL() << "no error";
+    } catch (const InputError& e) {
+      EXPECT_THAT(e.what(), HasSubstr("projector.pixel_formats names none (RGB3, BGR3, XR24) (it has: GREY RGB3)"));
+      EXPECT_THAT(e.what(), HasSubstr("Add RGB3, BGR3 or XR24 to projector.pixel_formats"));
+    }
+  }
 }
 
 TEST(V4l2OutputProjectorTest, BadDevicesAndOptionsGiveClearMessages) {

@@ -256,8 +256,15 @@ std::vector<std::vector<float>> EdgeColumnsByTransition(const std::vector<std::v
 // through the logarithms of f's three largest neighbouring differences is its centre (exact for a Gaussian
 // profile, whatever the edge's phase against the pixels; a crossing interpolated linearly between two pixels
 // locks toward the pixel boundary, by up to 0.13 px on the simulated rig).
+float WeightedSubpixelPosition(const std::vector<Eigen::Vector3f>& row, int xi, const Eigen::Vector3f& s);
+
 float SubpixelPosition(const std::vector<Eigen::Vector3f>& row, int xi, const int signs[3]) {
   const Eigen::Vector3f s(static_cast<float>(signs[0]), static_cast<float>(signs[1]), static_cast<float>(signs[2]));
+  return WeightedSubpixelPosition(row, xi, s);
+}
+
+// The same for f = w . I with weights w (rising at the edge).
+float WeightedSubpixelPosition(const std::vector<Eigen::Vector3f>& row, int xi, const Eigen::Vector3f& s) {
   const int width = static_cast<int>(row.size());
   const auto f = [&](int x) { return s.dot(row[static_cast<size_t>(std::clamp(x, 0, width - 1))]); };
   const auto g = [&](int x) { return f(x + 1) - f(x); };  // the difference at x + 0.5
@@ -277,7 +284,315 @@ float SubpixelPosition(const std::vector<Eigen::Vector3f>& row, int xi, const in
   return static_cast<float>(best) + 0.5f + offset;
 }
 
+// ColourSampling::kLumaChroma422: the BT.601 luma weights (red, green, blue) with the sign of the boundary's luma
+// change, so that f rises at the edge.
+Eigen::Vector3f LumaWeights(const int signs[3]) {
+  const Eigen::Vector3f luma(0.299f, 0.587f, 0.114f);
+  const float change = luma.dot(Eigen::Vector3f(static_cast<float>(signs[0]), static_cast<float>(signs[1]),
+                                                static_cast<float>(signs[2])));
+  return change < 0 ? Eigen::Vector3f(-luma) : luma;
+}
+
+// The image's channel c (0 red, 1 green, 2 blue) at (y, x), a fraction of full scale.
+float ChannelAt(const cv::Mat& image, int y, int x, int c) {
+  const int index = 3 * x + (2 - c);
+  if (image.depth() == CV_8U) return static_cast<float>(image.ptr<uint8_t>(y)[index]) * (1.0f / 255.0f);
+  return static_cast<float>(image.ptr<uint16_t>(y)[index]) * (1.0f / 65535.0f);
+}
+
+// The channel (0 red, 1 green, 2 blue) behind the colour filter at (y, x) >= 0 of a Bayer sampling.
+int BayerChannelAt(ColourSampling sampling, int y, int x) {
+  const char* tile = "RGGB";
+  if (sampling == ColourSampling::kBayerBggr) tile = "BGGR";
+  if (sampling == ColourSampling::kBayerGrbg) tile = "GRBG";
+  if (sampling == ColourSampling::kBayerGbrg) tile = "GBRG";
+  const char filter = tile[2 * (y % 2) + x % 2];
+  return filter == 'R' ? 0 : (filter == 'G' ? 1 : 2);
+}
+
+// The sub-pixel fits (ColourSampling). The true channels along the row near the edge are modelled as
+//   t_c(x) = a_c + B_c sum_e s_{e,c} Phi((x - x_e) / sigma)
+// over the edge itself (x_e = x0, the unknown) and its labelled neighbours in the row (x_e fixed; stripes are a
+// few pixels wide, so a neighbour's step reaches into the window), with s_{e,c} the boundaries' channel signs and
+// B_c the channel's swing (the same for neighbouring stripes of one surface). Each observation is a linear
+// function of t (a Bayer site: its own channel; YUYV: the luma at the pixel, a chroma of the pair's mean), with
+// its own offset per observed signal. Samples: columns xi - kFitHalfWidth .. xi + 1 + kFitHalfWidth of rows
+// y - kFitRows .. y + kFitRows (Bayer: every other row holds red or blue, so five rows give each channel two or
+// three rows).
+constexpr int kFitHalfWidth = 3;
+constexpr int kFitRows = 2;
+constexpr int kFitIterations = 25;
+constexpr double kFitMinSigmaPx = 0.2;
+constexpr double kFitMaxSigmaPx = 3.0;
+constexpr double kFitMaxShiftPx = 1.0;  // a fit farther from its start is not trusted
+constexpr int kMaxFitGroups = 3;        // observed signals with their own offset
+constexpr int kMaxFitNeighbours = 4;
+constexpr int kMaxFitSamples = (2 * kFitRows + 1) * (2 * kFitHalfWidth + 2) * kMaxFitGroups;
+
+struct FitEdgeSigns {
+  double x = 0;
+  int signs[3] = {0, 0, 0};
+};
+
+// One observation: value = a_group + sum_c coef_c B_c (P_c(x1) + P_c(x2)) / 2, P_c(x) = sum_e s_{e,c} Phi(..)
+// (x2 = x1 for a pixel's own sample; a YUYV pair's chroma averages its two pixels).
+struct StepSample {
+  double x1 = 0, x2 = 0, value = 0;
+  double coef[3] = {0, 0, 0};
+  int group = 0;
+};
+
+struct StepSamples {
+  std::array<StepSample, kMaxFitSamples> samples{};
+  std::array<int, kMaxFitGroups> per_group{};
+  int size = 0;
+  int num_groups = 0;
+  int own_signs[3] = {0, 0, 0};
+  std::array<FitEdgeSigns, kMaxFitNeighbours> neighbours{};
+  int num_neighbours = 0;
+  void Add(double x1, double x2, double value, int group, const double coef[3]) {
+    if (size >= kMaxFitSamples) return;
+    StepSample& sample = samples[static_cast<size_t>(size++)];
+    sample.x1 = x1;
+    sample.x2 = x2;
+    sample.value = value;
+    sample.group = group;
+    for (int c = 0; c < 3; ++c) sample.coef[c] = coef[c];
+    ++per_group[static_cast<size_t>(group)];
+  }
+};
+
+// Levenberg-Marquardt over x0, sigma, the offsets a_g and the swings B_c, from x0 = start, sigma = 1 px; with
+// fixed_sigma > 0 sigma stays that. Returns NaN when a group has fewer than 3 samples, the edge's own channels
+// are not seen, or the fit moves x0 more than kFitMaxShiftPx; *sigma (when not null) gets the fitted sigma, or
+// 0 then.
+float FitStep(const StepSamples& data, float start, double fixed_sigma, double* sigma) {
+  if (sigma != nullptr) *sigma = 0;
+  constexpr float kNoFit = std::numeric_limits<float>::quiet_NaN();
+  constexpr int kMaxParams = 2 + kMaxFitGroups + 3;
+  using Vector = Eigen::Matrix<double, Eigen::Dynamic, 1, 0, kMaxParams, 1>;
+  using Residuals = Eigen::Matrix<double, Eigen::Dynamic, 1, 0, kMaxFitSamples, 1>;
+  using Jacobian = Eigen::Matrix<double, Eigen::Dynamic, Eigen::Dynamic, 0, kMaxFitSamples, kMaxParams>;
+  using Normal = Eigen::Matrix<double, Eigen::Dynamic, Eigen::Dynamic, 0, kMaxParams, kMaxParams>;
+  const int num_groups = data.num_groups;
+  const int num_samples = data.size;
+  // The channels with a swing parameter: those some sample sees and some edge in the window changes.
+  int param_of_channel[3] = {-1, -1, -1};
+  int num_params = 2 + num_groups;
+  for (int c = 0; c < 3; ++c) {
+    bool changes = data.own_signs[c] != 0;
+    for (int n = 0; n < data.num_neighbours; ++n) changes |= data.neighbours[static_cast<size_t>(n)].signs[c] != 0;
+    bool seen = false;
+    for (int i = 0; i < num_samples; ++i) seen |= data.samples[static_cast<size_t>(i)].coef[c] != 0;
+    if (changes && seen) param_of_channel[c] = num_params++;
+  }
+  if (num_groups == 0 || num_samples < num_params + 2) return kNoFit;
+  for (int g = 0; g < num_groups; ++g) {
+    if (data.per_group[static_cast<size_t>(g)] < 3) return kNoFit;  // two samples cannot place a step and its levels
+  }
+  bool own_seen = false;
+  for (int c = 0; c < 3; ++c) own_seen |= data.own_signs[c] != 0 && param_of_channel[c] >= 0;
+  if (!own_seen) return kNoFit;
+  Vector p = Vector::Zero(num_params);
+  p[0] = static_cast<double>(start);
+  p[1] = fixed_sigma > 0 ? fixed_sigma : 1.0;
+  constexpr double kInvSqrt2 = 0.70710678118654752;
+  constexpr double kInvSqrt2Pi = 0.39894228040143268;
+  const auto residuals = [&](const Vector& q, Residuals* r, Jacobian* jacobian) {
+    r->resize(num_samples);
+    if (jacobian != nullptr) jacobian->setZero(num_samples, num_params);
+    const double s = q[1];
+    for (int i = 0; i < num_samples; ++i) {
+      const StepSample& sample = data.samples[static_cast<size_t>(i)];
+      // Per channel: P_c averaged over x1, x2, its derivatives by x0 and by sigma.
+      double profile[3] = {0, 0, 0}, by_x0[3] = {0, 0, 0}, by_sigma[3] = {0, 0, 0};
+      const bool pair = sample.x2 != sample.x1;
+      const double weight = pair ? 0.5 : 1.0;
+      for (int k = 0; k < (pair ? 2 : 1); ++k) {
+        const double x = k == 0 ? sample.x1 : sample.x2;
+        const double z = (x - q[0]) / s;
+        const double step = 0.5 * (1 + std::erf(z * kInvSqrt2));
+        const double density = kInvSqrt2Pi * std::exp(-0.5 * z * z) / s;
+        for (int c = 0; c < 3; ++c) {
+          profile[c] += weight * data.own_signs[c] * step;
+          by_x0[c] -= weight * data.own_signs[c] * density;
+          by_sigma[c] -= weight * data.own_signs[c] * density * z;
+        }
+        for (int n = 0; n < data.num_neighbours; ++n) {
+          const FitEdgeSigns& other = data.neighbours[static_cast<size_t>(n)];
+          const double zn = (x - other.x) / s;
+          const double stepn = 0.5 * (1 + std::erf(zn * kInvSqrt2));
+          const double densityn = kInvSqrt2Pi * std::exp(-0.5 * zn * zn) / s;
+          for (int c = 0; c < 3; ++c) {
+            profile[c] += weight * other.signs[c] * stepn;
+            by_sigma[c] -= weight * other.signs[c] * densityn * zn;
+          }
+        }
+      }
+      const int a = 2 + sample.group;
+      double value = q[a];
+      double d_x0 = 0, d_sigma = 0;
+      for (int c = 0; c < 3; ++c) {
+        const int b = param_of_channel[c];
+        if (b < 0 || sample.coef[c] == 0) continue;
+        value += sample.coef[c] * q[b] * profile[c];
+        d_x0 += sample.coef[c] * q[b] * by_x0[c];
+        d_sigma += sample.coef[c] * q[b] * by_sigma[c];
+        if (jacobian != nullptr) (*jacobian)(i, b) = sample.coef[c] * profile[c];
+      }
+      (*r)[i] = value - sample.value;
+      if (jacobian != nullptr) {
+        (*jacobian)(i, 0) = d_x0;
+        (*jacobian)(i, 1) = fixed_sigma > 0 ? 0.0 : d_sigma;
+        (*jacobian)(i, a) = 1;
+      }
+    }
+  };
+  Residuals r, trial_r;
+  Jacobian jacobian;
+  // The levels at the start: a linear fit with x0 and sigma fixed.
+  residuals(p, &r, &jacobian);
+  p.tail(num_params - 2) = jacobian.rightCols(num_params - 2).colPivHouseholderQr().solve(-r);
+  residuals(p, &r, &jacobian);
+  double cost = r.squaredNorm();
+  double lambda = 1e-3;
+  for (int iteration = 0; iteration < kFitIterations; ++iteration) {
+    const Normal normal = jacobian.transpose() * jacobian;
+    const Vector gradient = jacobian.transpose() * r;
+    Normal damped = normal;
+    damped.diagonal() += lambda * (normal.diagonal().array() + 1e-12).matrix();
+    if (fixed_sigma > 0) damped(1, 1) = 1;  // sigma's column is zero
+    const Vector delta = damped.ldlt().solve(-gradient);
+    if (!delta.allFinite()) break;
+    Vector trial = p + delta;
+    trial[1] = std::clamp(trial[1], kFitMinSigmaPx, kFitMaxSigmaPx);
+    residuals(trial, &trial_r, nullptr);
+    const double trial_cost = trial_r.squaredNorm();
+    if (trial_cost < cost) {
+      const bool converged = std::abs(trial[0] - p[0]) < 1e-4;
+      p = trial;
+      cost = trial_cost;
+      residuals(p, &r, &jacobian);
+      lambda = std::max(lambda / 3, 1e-9);
+      if (converged) break;
+    } else {
+      lambda *= 4;
+      if (lambda > 1e6) break;
+    }
+  }
+  if (!std::isfinite(p[0]) || std::abs(p[0] - static_cast<double>(start)) > kFitMaxShiftPx) return kNoFit;
+  if (sigma != nullptr) *sigma = p[1];
+  return static_cast<float>(p[0]);
+}
+
+// The fit of one labelled edge (between columns xi and xi + 1, boundary signs `signs`) of row y, from `start`;
+// `others` are the row's labelled edges (positions and signs), the edge itself among them or not. NaN when the
+// window leaves the image (the steps beyond the border are unknown) or the fit fails (FitStep).
+float FitEdge(const cv::Mat& image, ColourSampling sampling, int y, int xi, const int signs[3], float start,
+              const std::vector<FitEdgeSigns>& others, double fixed_sigma, double* sigma) {
+  if (sigma != nullptr) *sigma = 0;
+  if (xi - kFitHalfWidth < 0 || xi + 1 + kFitHalfWidth > image.cols - 1) return std::numeric_limits<float>::quiet_NaN();
+  StepSamples data;
+  for (int c = 0; c < 3; ++c) data.own_signs[c] = signs[c];
+  const int first = std::max(xi - kFitHalfWidth, 0);
+  const int last = std::min(xi + 1 + kFitHalfWidth, image.cols - 1);
+  for (const FitEdgeSigns& other : others) {
+    if (std::abs(other.x - static_cast<double>(start)) < 1.0) continue;  // itself (or a duplicate of it)
+    if (other.x < first - 2.0 || other.x > last + 2.0) continue;         // its step does not reach the window
+    if (data.num_neighbours < kMaxFitNeighbours) data.neighbours[static_cast<size_t>(data.num_neighbours++)] = other;
+  }
+  if (sampling == ColourSampling::kLumaChroma422) {
+    // The converted image's luma Y at every pixel and chroma U, V per pixel pair (columns 2m, 2m + 1), by the
+    // BT.601 matrix (its scale does not matter: the swings are fitted); a pixel with a clipped channel (0 or full
+    // scale: the conversion clipped it) gives no sample.
+    static const double kToYuv[3][3] = {{0.299, 0.587, 0.114}, {-0.169, -0.331, 0.5}, {0.5, -0.419, -0.081}};
+    data.num_groups = 3;
+    const auto pixel_yuv = [&](int yy, int x, double yuv[3]) {
+      double rgb[3];
+      for (int c = 0; c < 3; ++c) {
+        const float v = ChannelAt(image, yy, x, c);
+        if (v <= 0.0f || v >= 1.0f) return false;
+        rgb[c] = static_cast<double>(v);
+      }
+      for (int k = 0; k < 3; ++k) yuv[k] = kToYuv[k][0] * rgb[0] + kToYuv[k][1] * rgb[1] + kToYuv[k][2] * rgb[2];
+      return true;
+    };
+    for (int yy = std::max(y - kFitRows, 0); yy <= std::min(y + kFitRows, image.rows - 1); ++yy) {
+      double yuv[3], pair_a[3], pair_b[3];
+      for (int x = first; x <= last; ++x) {
+        if (pixel_yuv(yy, x, yuv)) data.Add(x, x, yuv[0], 0, kToYuv[0]);
+      }
+      for (int x = first + first % 2; x + 1 <= last; x += 2) {  // the pairs inside the window
+        const bool has_a = pixel_yuv(yy, x, pair_a), has_b = pixel_yuv(yy, x + 1, pair_b);
+        if (!has_a && !has_b) continue;
+        for (const int k : {1, 2}) {
+          const double chroma = has_a && has_b ? 0.5 * (pair_a[k] + pair_b[k]) : (has_a ? pair_a[k] : pair_b[k]);
+          data.Add(x, x + 1, chroma, k, kToYuv[k]);
+        }
+      }
+    }
+  } else {
+    // Bayer: the native samples of the boundary's changing channels, an offset per channel.
+    int group_of_channel[3] = {-1, -1, -1};
+    for (int c = 0; c < 3; ++c) {
+      if (signs[c] != 0) group_of_channel[c] = data.num_groups++;
+    }
+    for (int yy = std::max(y - kFitRows, 0); yy <= std::min(y + kFitRows, image.rows - 1); ++yy) {
+      for (int x = first; x <= last; ++x) {
+        const int c = BayerChannelAt(sampling, yy, x);
+        if (group_of_channel[c] < 0) continue;
+        double coef[3] = {0, 0, 0};
+        coef[c] = 1;
+        data.Add(x, x, static_cast<double>(ChannelAt(image, yy, x, c)), group_of_channel[c], coef);
+      }
+    }
+  }
+  return FitStep(data, start, fixed_sigma, sigma);
+}
+
+// An edge whose sampled fit failed loses its label (remembered as dropped, as by the vertical check).
+void DropFittedEdge(ColourEdge* edge) {
+  edge->transition = -1;
+  edge->u = std::numeric_limits<float>::quiet_NaN();
+  edge->score = edge->confidence = 0;
+  edge->pass = -std::abs(edge->pass);
+}
+
+// The labelled edges of a row as fit neighbours.
+std::vector<FitEdgeSigns> LabelledEdgeSigns(const std::vector<ColourEdge>& row, const ColourStripeLayout& layout) {
+  std::vector<FitEdgeSigns> out;
+  for (const ColourEdge& edge : row) {
+    if (edge.transition < 0) continue;
+    FitEdgeSigns item;
+    item.x = static_cast<double>(edge.x);
+    for (int c = 0; c < 3; ++c) item.signs[c] = layout.boundaries[static_cast<size_t>(edge.transition)].signs[c];
+    out.push_back(item);
+  }
+  return out;
+}
+
 }  // namespace
+
+ColourSampling ColourSamplingOfPixelFormat(const std::string& fourcc) {
+  if (fourcc == "YUYV") return ColourSampling::kLumaChroma422;
+  if (fourcc == "RGGB" || fourcc == "RG16") return ColourSampling::kBayerRggb;
+  if (fourcc == "BA81" || fourcc == "BYR2") return ColourSampling::kBayerBggr;
+  if (fourcc == "GRBG" || fourcc == "GR16") return ColourSampling::kBayerGrbg;
+  if (fourcc == "GBRG" || fourcc == "GB16") return ColourSampling::kBayerGbrg;
+  return ColourSampling::kFull;
+}
+
+const char* ColourSamplingName(ColourSampling sampling) {
+  switch (sampling) {
+    case ColourSampling::kFull: return "full";
+    case ColourSampling::kLumaChroma422: return "luma-chroma-4:2:2";
+    case ColourSampling::kBayerRggb: return "bayer-RGGB";
+    case ColourSampling::kBayerBggr: return "bayer-BGGR";
+    case ColourSampling::kBayerGrbg: return "bayer-GRBG";
+    case ColourSampling::kBayerGbrg: return "bayer-GBRG";
+  }
+  return "unknown";
+}
 
 std::string ColourStripeDecodeOptions::Check() const {
   STRIA_CHECK_OPTION_GE(alpha, 0.0);
@@ -371,6 +686,13 @@ ColourStripeDecodeResult DecodeColourStripes(const ColourStripeOptions& pattern,
   const int height = image.rows;
 
   std::vector<std::vector<ColourEdge>> rows(static_cast<size_t>(height));
+  struct DeferredFit {
+    int edge;  // index into its row
+    int xi;
+    bool green;  // fitted already (a green-changing boundary)
+  };
+  std::vector<std::vector<DeferredFit>> deferred(static_cast<size_t>(height));
+  std::vector<std::vector<double>> fitted_sigmas(static_cast<size_t>(height));
   const int threads = options.threads > 0 ? options.threads : omp_get_max_threads();
 #pragma omp parallel num_threads(threads)
   {
@@ -471,10 +793,84 @@ ColourStripeDecodeResult DecodeColourStripes(const ColourStripeOptions& pattern,
           edge.score = edge_score[i];
           edge.confidence = std::clamp(edge_score[i], 0.0f, 1.0f);
           edge.pass = edge_pass[i];
-          edge.x = SubpixelPosition(pixels, edges[i].xi, layout.boundaries[static_cast<size_t>(j)].signs);
+          const int* signs = layout.boundaries[static_cast<size_t>(j)].signs;
+          if (options.sampling == ColourSampling::kFull) {
+            edge.x = SubpixelPosition(pixels, edges[i].xi, signs);
+          } else {
+            // The start of the fits below.
+            edge.x = options.sampling == ColourSampling::kLumaChroma422
+                         ? WeightedSubpixelPosition(pixels, edges[i].xi, LumaWeights(signs))
+                         : SubpixelPosition(pixels, edges[i].xi, signs);
+          }
         } else {
           edge.u = std::numeric_limits<float>::quiet_NaN();
           edge.x = static_cast<float>(edges[i].xi) + 0.5f;
+        }
+      }
+      // The sampled fits: green-changing boundaries (full-resolution green or a strong luma step) fit sigma too,
+      // with their neighbours at their starts; the others wait for the image's sigma (below).
+      if (options.sampling != ColourSampling::kFull) {
+        const std::vector<FitEdgeSigns> others = LabelledEdgeSigns(out, layout);
+        for (size_t i = 0; i < m; ++i) {
+          ColourEdge& edge = out[i];
+          if (edge.transition < 0) continue;
+          const int* signs = layout.boundaries[static_cast<size_t>(edge.transition)].signs;
+          if (signs[1] != 0) {
+            double sigma = 0;
+            const float x = FitEdge(image, options.sampling, y, edges[i].xi, signs, edge.x, others, 0, &sigma);
+            if (!std::isfinite(x)) {
+              DropFittedEdge(&edge);
+              continue;
+            }
+            edge.x = x;
+            if (sigma > 0) fitted_sigmas[static_cast<size_t>(y)].push_back(sigma);
+          }
+          deferred[static_cast<size_t>(y)].push_back({static_cast<int>(i), edges[i].xi, signs[1] != 0});
+        }
+      }
+    }
+  }
+
+  // The sampled fits of boundaries that keep green: sigma fixed to the median of the green-changing fits (red
+  // and blue alone are sampled every other pixel, too coarsely to fit the blur too). Then every labelled edge
+  // once more with sigma fixed and its neighbours at their fitted positions (their starts were off by up to
+  // half a pixel, and a neighbour's modelled step reaches into the window).
+  if (options.sampling != ColourSampling::kFull) {
+    std::vector<double> sigmas;
+    for (const std::vector<double>& row : fitted_sigmas) sigmas.insert(sigmas.end(), row.begin(), row.end());
+    double sigma = 1.0;  // px, when no green-changing fit succeeded
+    if (!sigmas.empty()) {
+      std::nth_element(sigmas.begin(), sigmas.begin() + static_cast<std::ptrdiff_t>(sigmas.size() / 2), sigmas.end());
+      sigma = sigmas[sigmas.size() / 2];
+    }
+#pragma omp parallel for schedule(dynamic, 8) num_threads(threads)
+    for (int y = 0; y < height; ++y) {
+      if (deferred[static_cast<size_t>(y)].empty()) continue;
+      std::vector<ColourEdge>& row = rows[static_cast<size_t>(y)];
+      const std::vector<FitEdgeSigns> others = LabelledEdgeSigns(row, layout);
+      for (const DeferredFit& fit : deferred[static_cast<size_t>(y)]) {
+        ColourEdge& edge = row[static_cast<size_t>(fit.edge)];
+        if (fit.green || edge.transition < 0) continue;
+        const float x = FitEdge(image, options.sampling, y, fit.xi,
+                                layout.boundaries[static_cast<size_t>(edge.transition)].signs, edge.x, others, sigma,
+                                nullptr);
+        if (std::isfinite(x)) {
+          edge.x = x;
+        } else {
+          DropFittedEdge(&edge);
+        }
+      }
+      const std::vector<FitEdgeSigns> fitted = LabelledEdgeSigns(row, layout);
+      for (const DeferredFit& fit : deferred[static_cast<size_t>(y)]) {
+        ColourEdge& edge = row[static_cast<size_t>(fit.edge)];
+        if (edge.transition < 0) continue;
+        const float x = FitEdge(image, options.sampling, y, fit.xi,
+                                layout.boundaries[static_cast<size_t>(edge.transition)].signs, edge.x, fitted, sigma,
+                                nullptr);
+        if (std::isfinite(x)) {
+          edge.x = x;
+        } else {
+          DropFittedEdge(&edge);
         }
       }
     }

@@ -39,7 +39,8 @@
 //     vertex of the parabola through the logarithms of the three largest neighbouring differences f(x + 1) - f(x)
 //     around the edge (a Gaussian-blurred step has a Gaussian derivative: exact for it at any phase against the
 //     pixels; the linear mid-level crossing it replaced locked toward pixel boundaries by up to 0.13 px), then
-//     averaged along the transition's chain over edge_smoothing_rows rows above and below (as the Gray decoder
+//     (that is ColourSampling::kFull; a camera that sampled colour more coarsely than luma has other positions,
+//     see ColourSampling), then averaged along the transition's chain over edge_smoothing_rows rows above and below (as the Gray decoder
 //     smooths along its edge chains). The edge's projector column is u_j (ColourStripeLayout::boundaries).
 //     Confidence: the edge's score, in (0, 1].
 //
@@ -58,6 +59,42 @@
 
 namespace stria {
 
+// How the camera sampled colour, which decides where a labelled edge is placed (step 8 above). The labels use the
+// image's three channels whatever the sampling; only the sub-pixel position differs.
+enum class ColourSampling {
+  // Every channel at every pixel (the simulated rig, three-chip cameras): f = sum_c s_c I_c as in step 8.
+  kFull,
+  // YUYV 4:2:2 (luma per pixel, chroma per pixel pair, converted to BGR with the chroma repeated over the pair;
+  // columns 2m and 2m + 1 form a pair): the chroma steps are 2-px plateaus. The fit below observes the BT.601
+  // luma at each pixel and the chroma U, V of each pair's mean, by inverting the conversion (a pixel with a
+  // channel at 0 or full scale, clipped by the conversion, gives no sample).
+  kLumaChroma422,
+  // A colour filter array (the 2x2 tile, row by row, V4L2's names: RGGB, BGGR (BA81), GRBG, GBRG), demosaiced by
+  // interpolation, which leaves each site's own sample untouched: the fit observes those native samples of the
+  // boundary's changing channels (red and blue lie on every other pixel of every other row; their interpolated
+  // ramps would place the edge where the interpolation puts its corners).
+  //
+  // The fit (both): near a labelled edge between columns xi and xi + 1 of row y, each true channel is modelled as
+  // a_c + B_c sum_e s_{e,c} Phi((x - x_e) / sigma) over the edge (x_e = x0, unknown) and the row's other labelled
+  // edges whose steps reach the window (x_e fixed: stripes are a few pixels wide), s their channel signs, B_c a
+  // channel's swing, Phi the normal integral; each observed signal has its own offset. Levenberg-Marquardt over
+  // columns xi - 3 .. xi + 4 of rows y - 2 .. y + 2, from the Gaussian vertex (of the luma for YUYV). Boundaries
+  // that change green fit sigma too; the others (red or blue only: too coarsely sampled for it) take the median
+  // sigma of those; then every labelled edge is fitted again with sigma fixed and its neighbours at their fitted
+  // positions. An edge whose window leaves the image or whose fit fails (too few samples, x0 moved more than
+  // 1 px) loses its label.
+  kBayerRggb,
+  kBayerBggr,
+  kBayerGrbg,
+  kBayerGbrg,
+};
+
+// The sampling of a camera pixel format by its V4L2 fourcc, as sessions record it (camera.pixel_format): YUYV
+// gives kLumaChroma422; RGGB, BA81, GRBG, GBRG and their 16-bit forms (RG16, BYR2, GR16, GB16) the Bayer tiles;
+// anything else (empty: unknown or simulated; MJPG, whose chroma sampling the JPEG does not tell) kFull.
+ColourSampling ColourSamplingOfPixelFormat(const std::string& fourcc);
+const char* ColourSamplingName(ColourSampling sampling);  // "full", "luma-chroma-4:2:2", "bayer-RGGB", ...
+
 struct ColourStripeDecodeOptions {
   double alpha = 0.2;               // score: a change below alpha (in full swings) counts as none
   double beta = 0.8;                // score: a change above beta counts as full; alpha < beta
@@ -75,6 +112,8 @@ struct ColourStripeDecodeOptions {
   // transition's chain of edges (symmetric pairs only, so straight chains stay exact); 0 = none.
   int edge_smoothing_rows = 3;
   bool dense = false;               // CodeMap: also interpolate u between neighbouring edges of a run
+  // The camera's colour sampling (above); stria reconstruct sets it from the session's camera.pixel_format.
+  ColourSampling sampling = ColourSampling::kFull;
   // Calibrated scores: a pixel whose response matrix has |det| below this (a dark or colourless pixel) falls
   // back to the uncalibrated normalisation.
   double min_response_determinant = 1e-4;

@@ -1,11 +1,13 @@
 #include "decode/colour_stripe_decode.h"
 
+#include <algorithm>
 #include <cmath>
 #include <cstdio>
 
 #include <gmock/gmock.h>
 #include <gtest/gtest.h>
 #include <opencv2/core.hpp>
+#include <opencv2/imgproc.hpp>
 
 #include "sim/sim_rig.h"
 #include "util/error.h"
@@ -301,5 +303,142 @@ TEST(ColourStripeDecodeTest, CodeMapMatchesTruth) {
     EXPECT_GT(count, dense ? 100000 : 20000);
   }
 }
+
+// A colour camera's sampling of the BGR render: YUYV 4:2:2 (BT.601 studio range, chroma of each pixel pair's
+// mean, as capture/fake_v4l2_device.cc writes it) converted back by OpenCV as capture/v4l2_camera.cc does, or an
+// RGGB mosaic demosaiced bilinearly.
+cv::Mat ThroughYuyv(const cv::Mat& bgr) {
+  cv::Mat packed(bgr.rows, bgr.cols, CV_8UC2);
+  const auto clamp8 = [](double v) { return static_cast<uint8_t>(std::clamp(std::lround(v), 0L, 255L)); };
+  for (int y = 0; y < bgr.rows; ++y) {
+    for (int x = 0; x < bgr.cols; ++x) {
+      const cv::Vec3b own = bgr.at<cv::Vec3b>(y, x);
+      const int first = x - x % 2;
+      const cv::Vec3b p0 = bgr.at<cv::Vec3b>(y, first), p1 = bgr.at<cv::Vec3b>(y, std::min(first + 1, bgr.cols - 1));
+      const double r = 0.5 * (p0[2] + p1[2]), g = 0.5 * (p0[1] + p1[1]), b = 0.5 * (p0[0] + p1[0]);
+      cv::Vec2b& out = packed.at<cv::Vec2b>(y, x);
+      out[0] = clamp8(16 + 0.257 * own[2] + 0.504 * own[1] + 0.098 * own[0]);
+      out[1] = x % 2 == 0 ? clamp8(128 - 0.148 * r - 0.291 * g + 0.439 * b) : clamp8(128 + 0.439 * r - 0.368 * g - 0.071 * b);
+    }
+  }
+  cv::Mat out;
+  cv::cvtColor(packed, out, cv::COLOR_YUV2BGR_YUYV);
+  return out;
+}
+
+cv::Mat ThroughRggb(const cv::Mat& bgr) {
+  cv::Mat raw(bgr.rows, bgr.cols, CV_8UC1);
+  for (int y = 0; y < bgr.rows; ++y) {
+    for (int x = 0; x < bgr.cols; ++x) {
+      const int channel = (y % 2 == 0 && x % 2 == 0) ? 2 : ((y % 2 == 1 && x % 2 == 1) ? 0 : 1);  // BGR index
+      raw.at<uint8_t>(y, x) = bgr.at<cv::Vec3b>(y, x)[channel];
+    }
+  }
+  cv::Mat out;
+  cv::cvtColor(raw, out, cv::COLOR_BayerBG2BGR);  // OpenCV names V4L2's RGGB by its second row: BG
+  return out;
+}
+
+// The RMS (and mean) of labelled edges' x against the true crossing of their column u_j on their row (linear
+// between the two lit pixels whose true u straddles u_j), per edge signs class: [0] all, [1] green changes,
+// [2] red and/or blue only.
+struct EdgeErrors {
+  double rms[3] = {0, 0, 0};
+  double mean[3] = {0, 0, 0};
+  int count[3] = {0, 0, 0};
+  int large = 0;  // edges off by more than 0.5 px
+};
+EdgeErrors EdgeErrorsAgainstTruth(const SimRig& rig, const ColourStripeOptions& pattern,
+                                  const ColourStripeDecodeResult& result) {
+  const ColourStripeLayout layout = MakeColourStripeLayout(pattern);
+  const cv::Mat& u = rig.truth().u;
+  const cv::Mat lit = LitMask(rig);
+  double sum[3] = {0, 0, 0}, sum2[3] = {0, 0, 0};
+  EdgeErrors out;
+  for (const ColourEdge& edge : result.edges) {
+    if (edge.transition < 0) continue;
+    const double edge_u = static_cast<double>(edge.u);
+    const int x0 = static_cast<int>(std::floor(edge.x)) - 1;
+    double truth = std::nan("");
+    for (int x = std::max(x0, 0); x <= x0 + 2 && x + 1 < u.cols; ++x) {
+      const double a = u.at<float>(edge.row, x), b = u.at<float>(edge.row, x + 1);
+      if (!lit.at<uint8_t>(edge.row, x) || !lit.at<uint8_t>(edge.row, x + 1)) continue;
+      if (std::isfinite(a) && std::isfinite(b) && b != a && (a - edge_u) * (b - edge_u) <= 0) {
+        truth = x + (edge_u - a) / (b - a);
+      }
+    }
+    if (!std::isfinite(truth)) continue;
+    const double error = static_cast<double>(edge.x) - truth;
+    if (std::abs(error) > 1.5) continue;  // a wrong label or a broken truth crossing
+    if (std::abs(error) > 0.5) ++out.large;
+    const int cls = layout.boundaries[static_cast<size_t>(edge.transition)].signs[1] != 0 ? 1 : 2;
+    for (const int k : {0, cls}) {
+      sum[k] += error;
+      sum2[k] += error * error;
+      ++out.count[k];
+    }
+  }
+  for (int k = 0; k < 3; ++k) {
+    if (out.count[k] == 0) continue;
+    out.mean[k] = sum[k] / out.count[k];
+    out.rms[k] = std::sqrt(sum2[k] / out.count[k]);
+  }
+  return out;
+}
+
+// Edges through a colour camera's sampling (quarter-size rig: camera 320x256, projector 256x192, 4 px stripes,
+// the tilted plane): placed by the sampling's model (ColourSampling), against the true crossings, within 1.5x
+// of the full-colour render's positions; placed as on a full-colour image, several times worse. Labels are
+// the same either way (the sampling changes only the positions; edges whose fit fails or whose window leaves the
+// image lose their label: at most 5 % of them).
+TEST(ColourStripeDecodeTest, EdgesThroughYuyvAndBayerSampling) {
+  EXPECT_EQ(ColourSamplingOfPixelFormat("YUYV"), ColourSampling::kLumaChroma422);
+  EXPECT_EQ(ColourSamplingOfPixelFormat("RGGB"), ColourSampling::kBayerRggb);
+  EXPECT_EQ(ColourSamplingOfPixelFormat("BA81"), ColourSampling::kBayerBggr);
+  EXPECT_EQ(ColourSamplingOfPixelFormat("GR16"), ColourSampling::kBayerGrbg);
+  EXPECT_EQ(ColourSamplingOfPixelFormat("MJPG"), ColourSampling::kFull);
+  EXPECT_EQ(ColourSamplingOfPixelFormat(""), ColourSampling::kFull);
+  SimRigOptions rig_options = HalfRig("plane");
+  rig_options.rig = ScaledSimCalibration(0.25);
+  ColourStripeOptions pattern = HalfPattern();
+  pattern.projector_width = 256;
+  pattern.projector_height = 192;
+  const SimRig rig(rig_options);
+  const cv::Mat image = rig.Render(RenderColourStripeFrame(pattern, 0), 0);
+  ColourStripeDecodeOptions options;
+  options.edge_smoothing_rows = 0;  // the positions themselves
+  const ColourStripeDecodeResult full = DecodeColourStripes(pattern, image, options);
+  const EdgeErrors direct = EdgeErrorsAgainstTruth(rig, pattern, full);
+  std::printf("full colour: edge x RMS %.3f px (green %.3f, red/blue %.3f), mean %+.3f, %d edges, %d off by > 0.5 px\n",
+              direct.rms[0], direct.rms[1], direct.rms[2], direct.mean[0], direct.count[0], direct.large);
+  struct Case {
+    const char* name;
+    cv::Mat image;
+    ColourSampling sampling;
+  };
+  for (const Case& c : {Case{"YUYV", ThroughYuyv(image), ColourSampling::kLumaChroma422},
+                        Case{"RGGB", ThroughRggb(image), ColourSampling::kBayerRggb}}) {
+    SCOPED_TRACE(c.name);
+    EdgeErrors errors[2];
+    for (const int modelled : {0, 1}) {
+      options.sampling = modelled ? c.sampling : ColourSampling::kFull;
+      const ColourStripeDecodeResult result = DecodeColourStripes(pattern, c.image, options);
+      errors[modelled] = EdgeErrorsAgainstTruth(rig, pattern, result);
+      const ColourLabelStats stats = EvaluateColourLabels(pattern, result, rig.truth().u, LitMask(rig));
+      std::printf("%s decoded as %s: edge x RMS %.3f px (green %.3f, red/blue %.3f), mean %+.3f, %d edges, %d off "
+                  "by > 0.5 px; labels %.4f right\n",
+                  c.name, ColourSamplingName(options.sampling), errors[modelled].rms[0], errors[modelled].rms[1],
+                  errors[modelled].rms[2], errors[modelled].mean[0], errors[modelled].count[0],
+                  errors[modelled].large, stats.label_accuracy);
+      EXPECT_GE(stats.label_accuracy, 0.999);
+      EXPECT_GE(errors[modelled].count[0], direct.count[0] * 95 / 100);
+    }
+    EXPECT_LT(errors[1].rms[0], 1.5 * direct.rms[0]);
+    EXPECT_GT(errors[0].rms[0], 3 * direct.rms[0]);  // what the model removes
+    EXPECT_LT(std::abs(errors[1].mean[0]), 0.02);    // no bias
+    EXPECT_LT(errors[1].large, errors[1].count[0] / 500);
+  }
+}
+
 }  // namespace
 }  // namespace stria

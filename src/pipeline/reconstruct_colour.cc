@@ -64,8 +64,17 @@ ReconstructSummary ReconstructColourStripes(const Session& session, const RigCal
                                       session.folder() + " view " + std::to_string(options.view));
     calibrated = &response;
   }
+  // How the camera sampled colour decides where the edges are placed; simulated and unknown cameras keep the
+  // caller's choice (full sampling by default).
+  ColourStripeDecodeOptions decode_options = options.colour;
+  if (!manifest.camera.pixel_format.empty()) {
+    decode_options.sampling = ColourSamplingOfPixelFormat(manifest.camera.pixel_format);
+  }
+  STRIA_LOG(Info) << "colour sampling: " << ColourSamplingName(decode_options.sampling)
+                  << (manifest.camera.pixel_format.empty() ? "" : " (camera.pixel_format " +
+                                                                      manifest.camera.pixel_format + ")");
   const ColourStripeDecodeResult decoded =
-      DecodeColourStripes(pattern, frames.at(0), options.colour, calibrated, where, camera_size);
+      DecodeColourStripes(pattern, frames.at(0), decode_options, calibrated, where, camera_size);
   summary.stages.push_back({"decode", SecondsSince(start)});
   summary.decoded_pixels = decoded.codes.NumValid();
   summary.labelled_edges = decoded.num_labelled;

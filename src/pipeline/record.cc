@@ -166,7 +166,9 @@ std::unique_ptr<StationDevices> OpenStation(const StationConfig& station) {
   if (station.projector_kind == "display") {
     devices->projector = std::make_unique<DisplayProjector>(station.display, devices->clock.get());
   } else if (station.projector_kind == "v4l2_output") {
-    devices->projector = std::make_unique<V4l2OutputProjector>(station.v4l2_output, nullptr, devices->clock.get());
+    V4l2OutputProjectorOptions output = station.v4l2_output;
+    output.colour = colour;  // colour stripes on an RGB output format (refused when the output has none)
+    devices->projector = std::make_unique<V4l2OutputProjector>(output, nullptr, devices->clock.get());
   } else {
     devices->usb = std::make_unique<LibusbHidTransport>();
     devices->projector =

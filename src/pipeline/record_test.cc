@@ -179,35 +179,45 @@ TEST(RecordTest, UnplugWithoutReturnEndsAfterTheReconnectTimeout) {
 
 // A sync that cannot be satisfied ends with the policy's message and a partial session.
 // A colour-stripe sequence at the station: the colour camera delivers BGR frames (the sim camera through YUYV, as
-// a UVC camera), the session holds them, and it reconstructs against the truth like a simulated one.
-TEST(RecordTest, ColourStripeSessionIsRecordedInColourAndDecodes) {
+// a UVC camera, or through an RGGB Bayer sensor), the session holds them with the camera's pixel format, and it
+// reconstructs against the truth like a simulated one. The same scene simulated directly (every channel at every
+// pixel) is the reference for the plane fit: the decoder places the edges by the format's colour sampling
+// (decode/colour_stripe_decode.h ColourSampling), so the recorded plane must fit within 1.5x of the direct one.
+// Before that (edges placed on the interpolated chroma as on a full-colour image) it was 8.5x.
+class ColourRecordTest : public ::testing::TestWithParam<const char*> {};
+
+TEST_P(ColourRecordTest, ColourStripeSessionIsRecordedInColourAndDecodes) {
+  const std::string format = GetParam();
   const std::string folder = MakeTestFolder();
-  const std::string text =
-      SimStation(0.01) + "patterns:\n  family: colour-stripes\n  params:\n    stripe_width_px: 4\n";
+  const std::string text = SimStation(0.01) + "patterns:\n  family: colour-stripes\n  params:\n    stripe_width_px: 4\n";
+  StationConfig station = ParseStationConfig(text, "station.yaml");
+  station.camera.pixel_formats = {format};
   RecordOptions options;
   options.out = folder + "/session";
-  const RecordSummary summary = RecordScan(ParseStationConfig(text, "station.yaml"), options);
+  const RecordSummary summary = RecordScan(station, options);
   std::printf("%s\n", summary.BriefReport().c_str());
   const Session session = Session::Open(options.out);
   ASSERT_EQ(session.manifest().status, SessionStatus::kComplete);
   EXPECT_EQ(session.manifest().camera.channels, 3);
+  EXPECT_EQ(session.manifest().camera.pixel_format, format);
   EXPECT_EQ(session.manifest().patterns.family, "colour-stripes");
   EXPECT_EQ(session.manifest().patterns.params.at("projector_width"), "256");  // the projector's size
   EXPECT_EQ(session.manifest().patterns.params.at("stripe_width_px"), "4");
   const std::vector<cv::Mat> frames = session.ReadView(0);
   ASSERT_EQ(frames.size(), 1u);
   ASSERT_EQ(frames[0].type(), CV_8UC3);
-  // The frame is the rig's render of the stripes, up to noise and YUYV's chroma at the stripe edges.
+  // The frame is the rig's render of the stripes, up to noise and the format's colour sampling at the edges.
   SimRigOptions rig_options;
   rig_options.rig = ScaledSimCalibration(0.25);
+  rig_options.scene.name = "plane";
   rig_options.photometry.noise_sigma = 0;
   const SimRig rig(rig_options);
   const cv::Mat expected = rig.Render(RenderPattern(session.manifest().patterns, 0), 0);
   cv::Mat difference;
   cv::absdiff(frames[0], expected, difference);
   const cv::Scalar mean_difference = cv::mean(difference);
-  std::printf("recorded vs rendered: mean |difference| B %.2f G %.2f R %.2f DN\n", mean_difference[0],
-              mean_difference[1], mean_difference[2]);
+  std::printf("%s: recorded vs rendered: mean |difference| B %.2f G %.2f R %.2f DN\n", format.c_str(),
+              mean_difference[0], mean_difference[1], mean_difference[2]);
   for (int c = 0; c < 3; ++c) EXPECT_LT(mean_difference[c], 8.0) << "channel " << c;
 
   const ReconstructSummary reconstructed = Reconstruct(options.out, folder + "/out");
@@ -216,10 +226,24 @@ TEST(RecordTest, ColourStripeSessionIsRecordedInColourAndDecodes) {
   EXPECT_GT(reconstructed.colour_labels.evaluated, 5000);
   EXPECT_GE(reconstructed.colour_labels.label_accuracy, 0.99);
   EXPECT_LE(reconstructed.colour_labels.wrong_label_rate, 0.005);
-  // The quarter-size rig through YUYV (chroma of pixel pairs blurs the stripe edges): measured 1.06 mm.
   ASSERT_FALSE(reconstructed.evaluation.surfaces.empty());
-  EXPECT_LT(reconstructed.evaluation.surfaces[0].fit_rms_mm, 1.5);
+
+  // The same scene and pattern simulated directly.
+  rig_options.photometry.noise_sigma = 0.01;
+  SimulateSession(rig_options, session.manifest().patterns, folder + "/direct");
+  const ReconstructSummary direct = Reconstruct(folder + "/direct", folder + "/direct_out");
+  ASSERT_FALSE(direct.evaluation.surfaces.empty());
+  const double recorded_rms = reconstructed.evaluation.surfaces[0].fit_rms_mm;
+  const double direct_rms = direct.evaluation.surfaces[0].fit_rms_mm;
+  std::printf("%s: plane fit RMS recorded %.3f mm, simulated directly %.3f mm (%.2fx); %d and %d points\n",
+              format.c_str(), recorded_rms, direct_rms, recorded_rms / direct_rms,
+              reconstructed.evaluation.surfaces[0].points, direct.evaluation.surfaces[0].points);
+  EXPECT_LT(direct_rms, 0.2);
+  EXPECT_LT(recorded_rms, 1.5 * direct_rms);
+  EXPECT_GT(reconstructed.evaluation.surfaces[0].points, direct.evaluation.surfaces[0].points * 9 / 10);
 }
+
+INSTANTIATE_TEST_SUITE_P(Formats, ColourRecordTest, ::testing::Values("YUYV", "RGGB"));
 
 // Colour stripes need a colour camera format and a projector that shows colour: clear errors naming the device
 // or the station file and what to do.
@@ -294,7 +318,7 @@ TEST(RecordTest, V4l2OutputStationsParseAndOpenTheOutput) {
                 bad.replace(bad.find("[YUYV]"), 6, "[MJPG]");
                 ParseStationConfig(bad, "s.yaml");
               }),
-              HasSubstr("s.yaml: projector: pixel format 'MJPG' cannot be written; use GREY or YUYV"));
+              HasSubstr("s.yaml: projector: pixel format 'MJPG' cannot be written; use GREY, YUYV, RGB3, BGR3 or XR24"));
 }
 
 TEST(RecordTest, TheExampleStationFileParses) {
