@@ -15,6 +15,9 @@
 //   open3d_s                   Open3D's integrate + extract_triangle_mesh, wall seconds (inside Python)
 //   open3d_over_stria_tsdf     open3d_s / stria_tsdf_s (> 1: Stria is faster)
 //   *_accuracy_mm, *_completeness_mm, *_fscore    against the truth, tau 0.25 mm, observed parts
+//   stria_measured_accuracy_mm, stria_measured_fscore   Stria's measured vertices only (FuseResult::vertex_observed)
+//   stria_fill_accuracy_mm     mean distance of Stria's hole-filling vertices to the truth
+//   stria_measured_vertex_fraction   share of Stria's vertices on the measured surface
 //   *_watertight               1 when the mesh is a closed 2-manifold (CheckMeshTopology)
 //   peak_rss_mb                this process's peak RSS (scene, both meshes, Stria's volume)
 //   open3d_peak_rss_mb         the Python process's peak RSS
@@ -187,6 +190,12 @@ void BM_FuseTwelveViews(benchmark::State& state) {
   state.counters["stria_s"] = seconds;
   state.counters["stria_tsdf_s"] = tsdf_seconds;
   AddScore(state, "stria", ScoreModel(result.mesh, scene, 0.25, observed_mm, 40000), result.mesh);
+  // The same mesh with its measured vertices and its hole filling scored apart (Open3D's mesh has no filling).
+  const ModelScore split = ScoreModel(result.mesh, scene, 0.25, observed_mm, 40000, &result.vertex_observed);
+  state.counters["stria_measured_accuracy_mm"] = split.accuracy_mm;
+  state.counters["stria_measured_fscore"] = split.fscore;
+  state.counters["stria_fill_accuracy_mm"] = split.fill_accuracy_mm;
+  state.counters["stria_measured_vertex_fraction"] = split.measured_vertex_fraction;
 
   // Open3D on the same depth maps.
   const std::string folder = std::filesystem::temp_directory_path() / "stria_fuse_bench" / "open3d";

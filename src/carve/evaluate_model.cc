@@ -200,12 +200,15 @@ std::string ModelEvaluationOptions::Check() const {
   return "";
 }
 
+std::vector<Eigen::Vector3d> TruthSamples(const TriangleMesh& truth, const ModelEvaluationOptions& options) {
+  return SampleSurface(truth, options.sample_spacing_mm, options.seed + 1);
+}
+
 ModelMetrics EvaluateModel(const TriangleMesh& model, const TriangleMesh& truth,
                            const std::vector<uint8_t>& truth_observed, const ModelEvaluationOptions& options) {
   ThrowIfInvalid(options, "ModelEvaluationOptions");
   const std::vector<Eigen::Vector3d> model_samples = SampleSurface(model, options.sample_spacing_mm, options.seed);
-  const std::vector<Eigen::Vector3d> truth_samples =
-      SampleSurface(truth, options.sample_spacing_mm, options.seed + 1);
+  const std::vector<Eigen::Vector3d> truth_samples = TruthSamples(truth, options);
   if (model_samples.empty()) {
     ThrowInputError("model", "the model has no surface (no triangles with area)",
                     "Check the step that made it (an empty carve or fusion)");

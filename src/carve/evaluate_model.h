@@ -104,10 +104,14 @@ struct ModelMetrics {
 // Compares a model with the truth (both meshes in the turntable frame): accuracy from samples of the model to the
 // truth's triangles, completeness from samples of the truth to the model's triangles (exact point-triangle
 // distances, so the sampling adds no bias). `truth_observed` holds one flag per
-// truth sample (SampleSurface(truth, spacing, seed) order, e.g. from ObservedSamples) or is empty (then every
-// sample counts as observed). An empty model is an InputError.
+// truth sample, in the order of TruthSamples(truth, options) (e.g. ObservedSamples(TruthSamples(...), ...)), or is
+// empty (then every sample counts as observed). An empty model is an InputError.
 ModelMetrics EvaluateModel(const TriangleMesh& model, const TriangleMesh& truth,
                            const std::vector<uint8_t>& truth_observed, const ModelEvaluationOptions& options);
+
+// The truth samples EvaluateModel scores (SampleSurface(truth, sample_spacing_mm, seed + 1); the model's use
+// `seed`): flag these for its `truth_observed`.
+std::vector<Eigen::Vector3d> TruthSamples(const TriangleMesh& truth, const ModelEvaluationOptions& options);
 
 // Which voxel centres of `grid` lie inside the closed mesh (parity of crossings along +z; the lines are offset
 // by 1e-7 voxel to miss edges and vertices): the true solid on the carve's grid.

@@ -19,4 +19,6 @@ set_source_files_properties(cloud_ops.cc PROPERTIES COMPILE_OPTIONS -Wno-array-b
 if(STRIA_BUILD_TESTS OR STRIA_BUILD_BENCHMARKS)
   stria_add_library(fuse_testing SRCS fuse_test_scene.cc PUBLIC_LINK_LIBS stria_fuse stria_sim stria_geometry)
 endif()
-stria_add_test(MODULE fuse NAME fuse_test SRCS fuse_test.cc LINK_LIBS stria_fuse_testing stria_fuse)
+stria_add_test(MODULE fuse NAME fuse_test SRCS fuse_test.cc LINK_LIBS stria_fuse_testing stria_fuse SLOW)
+stria_add_test(MODULE fuse NAME register_test SRCS register_test.cc LINK_LIBS stria_fuse_testing stria_fuse)
+stria_add_test(MODULE fuse NAME tsdf_test SRCS tsdf_test.cc LINK_LIBS stria_fuse)

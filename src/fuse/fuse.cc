@@ -170,7 +170,7 @@ std::string FuseResult::BriefReport() const {
   }
   out << "volume: " << tsdf.voxels << " voxels (" << Fixed(tsdf.memory_mb, 0) << " MB), observed " << tsdf.observed
       << ", empty " << tsdf.empty << ", unseen " << tsdf.unseen << " (filled " << tsdf.filled << "), closed " << tsdf.closed
-      << ", unsupported " << tsdf.unsupported << "\n";
+      << " (+" << tsdf.closed_observed << " measured), unsupported " << tsdf.unsupported << "\n";
   out << "mesh: " << mesh.vertices.size() << " vertices, " << mesh.faces.size() << " faces, "
       << topology.components << " component(s), "
       << (topology.watertight_manifold() ? "watertight and manifold" : "NOT watertight/manifold") << " ("
@@ -226,6 +226,7 @@ void WriteFuseOutputs(const std::string& folder, const FuseResult& result) {
   json.Add("unseen", result.tsdf.unseen);
   json.Add("filled", result.tsdf.filled);
   json.Add("closed", result.tsdf.closed);
+  json.Add("closed_observed", result.tsdf.closed_observed);
   json.Add("unsupported", result.tsdf.unsupported);
   json.Add("memory_mb", result.tsdf.memory_mb);
   json.Add("components_kept", result.tsdf.components_kept);

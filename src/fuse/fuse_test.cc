@@ -3,7 +3,6 @@
 #include <chrono>
 #include <cmath>
 #include <cstdio>
-#include <optional>
 #include <random>
 #include <set>
 #include <tuple>
@@ -31,8 +30,8 @@ const TurntableScene& Scene() {
 }
 
 // Truth samples scored per model. Under the sanitizers (CI's time budget: docs/fusion.md) fewer samples and
-// vertices are scored (ScoreModel thins to 12 000 vertices there) and the refined-pose fusion reuses the
-// registration of RegisterViews.RecoversPerturbedPosesAndPclDefaultsDoNot; the asserts are the same.
+// vertices are scored (ScoreModel thins to 12 000 vertices there) and the refined-pose fusion, which only chains
+// RegisterViews and Fuse, is skipped; the asserts are the same.
 #if defined(__SANITIZE_ADDRESS__)
 constexpr bool kSanitized = true;
 constexpr int kTruthSamples = 15000;
@@ -212,17 +211,6 @@ RegisterOptions TestRegisterOptions() {
   return options;
 }
 
-// The perturbed poses and their registration from RegisterViews.RecoversPerturbedPosesAndPclDefaultsDoNot, for
-// the sanitizer pass's refined-pose fusion (computed there when that test did not run).
-struct PerturbedRegistration {
-  std::vector<Rigid3d> initial;
-  RegisterResult result;
-};
-std::optional<PerturbedRegistration>& SharedRegistration() {
-  static std::optional<PerturbedRegistration> shared;
-  return shared;
-}
-
 // Registration recovers poses perturbed by 1 deg and 1 mm; PCL's defaults (10 iterations, no distance
 // rejection, every view straight to the others at their perturbed poses) do not get as close.
 TEST(RegisterViews, RecoversPerturbedPosesAndPclDefaultsDoNot) {
@@ -236,7 +224,6 @@ TEST(RegisterViews, RecoversPerturbedPosesAndPclDefaultsDoNot) {
   const auto start = std::chrono::steady_clock::now();
   const RegisterResult result = RegisterViews(clouds, initial, TestRegisterOptions());
   const double seconds = std::chrono::duration<double>(std::chrono::steady_clock::now() - start).count();
-  SharedRegistration() = PerturbedRegistration{initial, result};
   double worst_deg = 0, worst_mm = 0, worst_t = 0;
   for (size_t i = 1; i < initial.size(); ++i) {
     const Rigid3d& truth = scene.views[i].camera_from_turntable;
@@ -298,25 +285,15 @@ TEST(Fuse, KnownPosesGiveAnAccurateWatertightBunny) {
 }
 
 TEST(Fuse, RefinedPosesFromPerturbedOnesGiveTheSameModel) {
+  if (kSanitized) {
+    GTEST_SKIP() << "under the sanitizers: registration and fusion each run in the tests above; this one chains them";
+  }
   const TurntableScene& scene = Scene();
   std::vector<FuseView> views = scene.views;
   FuseOptions options = SmallOptions();
   options.registration = TestRegisterOptions();
-  if (kSanitized) {
-    // The same registration as Fuse's own (same filtering, options and RegisterViews), made once for both tests.
-    if (!SharedRegistration()) {
-      const std::vector<Rigid3d> initial = Perturbed(scene, &TestRng());
-      SharedRegistration() =
-          PerturbedRegistration{initial, RegisterViews(FilteredClouds(scene), initial, TestRegisterOptions())};
-    }
-    for (size_t i = 0; i < views.size(); ++i) {
-      views[i].camera_from_turntable = SharedRegistration()->result.camera_from_turntable[i];
-    }
-    options.skip_registration = true;
-  } else {
-    const std::vector<Rigid3d> initial = Perturbed(scene, &TestRng());
-    for (size_t i = 0; i < views.size(); ++i) views[i].camera_from_turntable = initial[i];
-  }
+  const std::vector<Rigid3d> initial = Perturbed(scene, &TestRng());
+  for (size_t i = 0; i < views.size(); ++i) views[i].camera_from_turntable = initial[i];
   const FuseResult result = Fuse(scene.rig.camera, views, options);
   EXPECT_TRUE(result.topology.watertight_manifold());
   const ModelScore score = ScoreModel(result.mesh, scene, 0.25, 1.0, kTruthSamples, &result.vertex_observed);

@@ -79,6 +79,7 @@ std::string TsdfOptions::Check() const {
   STRIA_CHECK_OPTION_GE(min_component_fraction, 0.0);
   STRIA_CHECK_OPTION_LE(min_component_fraction, 1.0);
   STRIA_CHECK_OPTION_GE(fill_closing_voxels, 0);
+  STRIA_CHECK_OPTION_GE(fill_closing_observed_voxels, 0);
   STRIA_CHECK_OPTION_GE(support_band_mm, 0.0);
   STRIA_CHECK_OPTION_GE(threads, 0);
   return {};
@@ -241,6 +242,7 @@ TriangleMesh FuseTsdf(const std::vector<TsdfView>& views, const LensModel& camer
   }
   const double voxel = options.voxel_mm;
   const double truncation = options.truncation_mm > 0 ? options.truncation_mm : 4 * voxel;
+  const double free_space_margin = options.free_space_margin_mm < 0 ? truncation : options.free_space_margin_mm;
   const Eigen::Vector3d extent = box_max - box_min;
   const int nx = static_cast<int>(std::ceil(extent.x() / voxel)) + 1;
   const int ny = static_cast<int>(std::ceil(extent.y() / voxel)) + 1;
@@ -287,7 +289,10 @@ TriangleMesh FuseTsdf(const std::vector<TsdfView>& views, const LensModel& camer
           }
           if (sdf < -truncation) continue;
           const float w = view.weight.at<float>(v, u);
-          if (!(w > 0)) continue;
+          if (!(w > 0)) {
+            if (sdf > free_space_margin) state[index] |= kSeenEmpty;  // free-space evidence only
+            continue;
+          }
           const cv::Vec3f& p = view.points.at<cv::Vec3f>(v, u);
           const cv::Vec3f& n = view.normals.at<cv::Vec3f>(v, u);
           const double plane = static_cast<double>(n[0]) * (xc.x() - static_cast<double>(p[0])) +
@@ -358,10 +363,18 @@ TriangleMesh FuseTsdf(const std::vector<TsdfView>& views, const LensModel& camer
     // Close the solid; flip only seen-through voxels without TSDF weight (never the measured band or padding).
     std::vector<uint8_t> solid(field.size());
     for (size_t n = 0; n < field.size(); ++n) solid[n] = field[n] < 0;
+    // The measured band's closing (its own radius, from the same solid).
+    const int observed_radius = options.fill_closing_observed_voxels;
+    std::vector<uint8_t> solid_observed;
+    if (observed_radius > 0) {
+      solid_observed = solid;
+      BoxFilter(&solid_observed, px, py, pz, observed_radius, true, threads);
+      BoxFilter(&solid_observed, px, py, pz, observed_radius, false, threads);
+    }
     BoxFilter(&solid, px, py, pz, options.fill_closing_voxels, true, threads);
     BoxFilter(&solid, px, py, pz, options.fill_closing_voxels, false, threads);
-    int64_t closed = 0;
-#pragma omp parallel for num_threads(threads) schedule(static) reduction(+ : closed)
+    int64_t closed = 0, closed_observed = 0;
+#pragma omp parallel for num_threads(threads) schedule(static) reduction(+ : closed, closed_observed)
     for (int k = 0; k < nz; ++k) {
       for (int j = 0; j < ny; ++j) {
         for (int i = 0; i < nx; ++i) {
@@ -371,11 +384,15 @@ TriangleMesh FuseTsdf(const std::vector<TsdfView>& views, const LensModel& camer
           if (solid[padded] && field[padded] > 0 && !(weight[index] > 0)) {
             field[padded] = -1.0f;
             ++closed;
+          } else if (observed_radius > 0 && solid_observed[padded] && field[padded] > 0) {
+            field[padded] = -1e-3f;  // just inside: the surface moves by less than a voxel
+            ++closed_observed;
           }
         }
       }
     }
     stats.closed = closed;
+    stats.closed_observed = closed_observed;
   }
   stats.observed = observed;
   stats.empty = empty;

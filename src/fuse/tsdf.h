@@ -10,6 +10,11 @@
 //    nearest pixel is off by up to half a pixel's footprint times the tangent of the slant);
 //  - sdf > truncation: the voxel lies in front of the surface the pixel saw, so it is known empty;
 //  - sdf < -truncation, or the pixel has no depth: the view says nothing (KinectFusion's rule).
+// A pixel with a depth but no weight (an eroded depth edge, whose depth FilterView set to the least depth around
+// it, or a point outside the working box) is free-space evidence only: the voxels in front of its depth by more
+// than free_space_margin_mm are known empty (not only those beyond the truncation: the band in front of such a
+// depth would otherwise stay unseen, and the hole filling would make it solid, a lip of the truncation's
+// height standing out of the surface along every edge of a measured patch).
 // A voxel with no TSDF weight is "empty" when a view saw through it and "unseen" otherwise. Extraction runs on
 // the field F = TSDF where observed, +1 where empty and, with fill_holes, -1 (solid) where unseen and inside the
 // carve (a callback; without one, every unseen voxel counts as inside the carve), +1 where unseen outside it.
@@ -40,12 +45,24 @@ namespace stria {
 struct TsdfOptions {
   double voxel_mm = 0.5;
   double truncation_mm = 0;  // 0 = 4 voxels; must cover the depth noise (about 3 sigma)
+  // A zero-weight pixel's depth (see above) proves its line of sight empty up to this distance (mm, along the
+  // ray) in front of it; FilterView's edge depths are already the least depth of their window. < 0 = the
+  // truncation (the band in front of such pixels stays unseen, the behaviour before).
+  double free_space_margin_mm = 0;
   bool fill_holes = true;    // close the surface where empty meets unseen (else unseen counts as empty)
   // The hole filling's solid (unseen voxels inside the carve, and the observed inside) is closed
   // morphologically by this many voxels (a cube of side 2 r + 1): seen-through voxels WITHOUT TSDF weight in
   // gaps narrower than about 2 r voxels inside it become solid. A single seen-through pixel ray leaves a tube of
   // empty voxels through unseen space; each such tube is a tunnel (a handle) of the surface. 0 = off.
-  int fill_closing_voxels = 1;
+  // 2 (a 5x5x5 cube): with the measured band closed by 1 (below), the decoded bunny is genus 0 on the full rig
+  // with 2 (Euler 0 with 1) and at 0.4 scale with both (docs/fusion.md "Decoded views").
+  int fill_closing_voxels = 2;
+  // The measured band is closed too, by this many voxels (computed from the same solid): a voxel WITH TSDF
+  // weight outside the solid but inside this closing is set just inside (-1e-3), so the surface moves there by
+  // less than a voxel. Decoded views leave gaps in the solid a voxel or two wide along the measured surface (each
+  // a tunnel, a handle of the mesh): at 0.4 scale Euler -10 without this, 2 (genus 0) with it (docs/fusion.md
+  // "Decoded views"). Only with fill_closing_voxels > 0. 0 = off.
+  int fill_closing_observed_voxels = 1;
   // Turntable scans: the band of this height at the bottom of the box (z from box_min.z, the box standing on
   // the plate) is where a camera looking along the plate cannot see: its rays there end on the plate, which at
   // such grazing angles rarely decodes, so the band is unseen around the object, not only under it, and the hole
@@ -79,6 +96,7 @@ struct TsdfStats {
   int64_t unseen = 0;
   int64_t filled = 0;    // unseen voxels made solid by the hole filling
   int64_t closed = 0;    // seen-through voxels made solid by the closing (fill_closing_voxels)
+  int64_t closed_observed = 0;  // voxels with TSDF weight set just inside (fill_closing_observed_voxels)
   int64_t unsupported = 0;  // unseen voxels of the support band left empty (support_band_mm)
   int components_kept = 0;
   int components_dropped = 0;

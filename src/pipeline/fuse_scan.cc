@@ -1,5 +1,6 @@
 #include "pipeline/fuse_scan.h"
 
+#include <algorithm>
 #include <chrono>
 #include <cmath>
 #include <cstdio>
@@ -35,6 +36,30 @@ void AddDistance(JsonWriter* json, const std::string& key, const DistanceSummary
   json->EndObject();
 }
 
+// Mean distance of area-uniform samples of `part` (a subset of the model's faces) to the truth, capped like
+// EvaluateModel's.
+DistanceSummary ModelToTruth(const TriangleMesh& part, const TriangleIndex& truth,
+                             const ModelEvaluationOptions& options) {
+  const std::vector<Eigen::Vector3d> samples = SampleSurface(part, options.sample_spacing_mm, options.seed);
+  DistanceSummary summary;
+  summary.count = static_cast<int64_t>(samples.size());
+  if (samples.empty()) {
+    summary.mean_mm = summary.within_tau = std::numeric_limits<double>::quiet_NaN();
+    return summary;
+  }
+  double sum = 0;
+  int64_t within = 0;
+  for (const Eigen::Vector3d& sample : samples) {
+    const double d = truth.Distance(sample, options.max_distance_mm);
+    const double capped = d >= 0 ? d : options.max_distance_mm;
+    sum += capped;
+    within += capped <= options.tau_mm;
+  }
+  summary.mean_mm = sum / static_cast<double>(summary.count);
+  summary.within_tau = static_cast<double>(within) / static_cast<double>(summary.count);
+  return summary;
+}
+
 void WriteReport(const std::string& path, const FuseScanSummary& s, const FuseScanOptions& options) {
   JsonWriter json;
   json.BeginObject();
@@ -51,6 +76,8 @@ void WriteReport(const std::string& path, const FuseScanSummary& s, const FuseSc
     json.Add("tau_mm", options.evaluation.tau_mm);
     AddDistance(&json, "accuracy", s.metrics.accuracy);
     AddDistance(&json, "accuracy_observed", s.metrics.accuracy_observed);
+    AddDistance(&json, "accuracy_measured", s.accuracy_measured);
+    AddDistance(&json, "accuracy_fill", s.accuracy_fill);
     AddDistance(&json, "completeness", s.metrics.completeness);
     AddDistance(&json, "completeness_observed", s.metrics.completeness_observed);
     AddDistance(&json, "completeness_unobserved", s.metrics.completeness_unobserved);
@@ -93,6 +120,12 @@ std::string FuseScanSummary::BriefReport() const {
                   "%.4f mm, completeness %.4f mm, F %.4f, chamfer %.4f mm\n",
                   metrics.accuracy_observed.mean_mm, metrics.completeness_observed.mean_mm, metrics.fscore_observed,
                   metrics.accuracy.mean_mm, metrics.completeness.mean_mm, metrics.fscore, metrics.chamfer_mm);
+    out << line;
+    std::snprintf(line, sizeof(line), "measured surface: accuracy %.4f mm (%.0f %% of the model's area); hole "
+                  "filling: accuracy %.3f mm\n", accuracy_measured.mean_mm,
+                  100.0 * static_cast<double>(accuracy_measured.count) /
+                      static_cast<double>(std::max<int64_t>(1, accuracy_measured.count + accuracy_fill.count)),
+                  accuracy_fill.mean_mm);
     out << line;
   }
   char line[256];
@@ -153,7 +186,7 @@ FuseScanSummary FuseScan(const std::string& path, const std::string& out_folder,
       }
     }
     views.push_back(view);
-    carve_views.push_back({k, view.camera_from_turntable, depth, cv::Mat()});
+    carve_views.push_back({k, view.camera_from_turntable, depth, cv::Mat(), cv::Mat()});
     summary.views.push_back(k);
   }
 
@@ -192,9 +225,22 @@ FuseScanSummary FuseScan(const std::string& path, const std::string& out_folder,
       truth_views.push_back({views[i].camera_from_turntable, view_truth.depth, view_truth.label});
     }
     const std::vector<uint8_t> observed =
-        ObservedSamples(SampleSurface(truth, options.evaluation.sample_spacing_mm, options.evaluation.seed),
-                        rig.camera, truth_views);
+        ObservedSamples(TruthSamples(truth, options.evaluation), rig.camera, truth_views);
     summary.metrics = EvaluateModel(summary.fuse.mesh, truth, observed, options.evaluation);
+    const TriangleMesh& mesh = summary.fuse.mesh;
+    if (summary.fuse.vertex_observed.size() == mesh.vertices.size()) {
+      TriangleMesh measured, fill;
+      for (const Eigen::Vector3i& face : mesh.faces) {
+        const bool on_measured = summary.fuse.vertex_observed[static_cast<size_t>(face[0])] &&
+                                 summary.fuse.vertex_observed[static_cast<size_t>(face[1])] &&
+                                 summary.fuse.vertex_observed[static_cast<size_t>(face[2])];
+        (on_measured ? measured : fill).faces.push_back(face);
+      }
+      measured.vertices = fill.vertices = mesh.vertices;
+      const TriangleIndex truth_surface(truth);
+      summary.accuracy_measured = ModelToTruth(measured, truth_surface, options.evaluation);
+      summary.accuracy_fill = ModelToTruth(fill, truth_surface, options.evaluation);
+    }
     summary.has_truth = true;
     if (options.error_pictures) {
       // The turntable frame's z is the axis (the working box above stands on the plate).

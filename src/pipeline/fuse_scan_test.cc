@@ -17,6 +17,7 @@
 #include "sim/sim_rig.h"
 #include "sim/turntable.h"
 #include "util/file_util.h"
+#include "util/test_util.h"
 
 namespace stria {
 namespace {
@@ -47,6 +48,8 @@ class FuseScanTest : public testing::Test {
     FuseScanOptions options;
     options.reconstruct.write_previews = false;
     options.fuse.skip_registration = true;  // known poses: registration has its own tests (src/fuse)
+    // The error pictures have their own test (carve/error_map_test); under the sanitizers they are not drawn here.
+    options.error_pictures = !kSanitizedBuild;
     return options;
   }
   static std::string* folder_;
@@ -54,10 +57,11 @@ class FuseScanTest : public testing::Test {
 
 std::string* FuseScanTest::folder_ = nullptr;
 
-// Measured at this change (Release): Euler characteristic -18 (genus 10; without the closing -62, without the
-// support band -1318: a slab over the whole plate), accuracy on observed parts 0.46 mm, completeness 0.33 mm,
-// F@0.25 0.73. Not yet the genus-0 surface the issue asks for (docs/fusion.md "Decoded views"); the bounds below
-// hold what was reached.
+// Measured (Release, docs/fusion.md "Decoded views"): Euler characteristic 2 (genus 0); -12 without the closing
+// of the measured band (TsdfOptions::fill_closing_observed_voxels), -18 before zero-weight pixels carved up to
+// their depth (free_space_margin_mm) with a closing by 1, -1318 without the support band (a slab over the whole
+// plate). Observed parts: accuracy 0.30 mm, completeness 0.18 mm, F@0.25 0.80; the measured surface alone
+// 0.066 mm, the hole filling 1.14 mm.
 TEST_F(FuseScanTest, DecodedBunnyIsOneClosedSurfaceWithoutThePlateSlab) {
   const FuseScanSummary summary = FuseScan(*folder_ + "/session", *folder_ + "/model", Options());
   std::printf("%s\n", summary.BriefReport().c_str());
@@ -66,23 +70,30 @@ TEST_F(FuseScanTest, DecodedBunnyIsOneClosedSurfaceWithoutThePlateSlab) {
               static_cast<long long>(topology.euler_characteristic));
   EXPECT_TRUE(topology.watertight_manifold());
   EXPECT_EQ(topology.components, 1);
-  EXPECT_GE(topology.euler_characteristic, -40);
+  EXPECT_EQ(topology.euler_characteristic, 2);  // a sphere's: no handle
   EXPECT_GT(summary.fuse.tsdf.unsupported, 0);  // the band above the plate was unseen around the bunny
   ASSERT_TRUE(summary.has_truth);
   const ModelMetrics& m = summary.metrics;
   std::printf("observed: accuracy %.4f mm, completeness %.4f mm, F %.4f; unobserved completeness %.3f mm\n",
               m.accuracy_observed.mean_mm, m.completeness_observed.mean_mm, m.fscore_observed,
               m.completeness_unobserved.mean_mm);
-  EXPECT_LT(m.accuracy_observed.mean_mm, 0.6);  // with the slab: 6.3 mm
-  EXPECT_LT(m.completeness_observed.mean_mm, 0.4);
-  EXPECT_GT(m.fscore_observed, 0.65);
+  std::printf("measured surface: accuracy %.4f mm; hole filling %.3f mm\n", summary.accuracy_measured.mean_mm,
+              summary.accuracy_fill.mean_mm);
+  EXPECT_LT(m.accuracy_observed.mean_mm, 0.4);  // with the slab: 6.3 mm
+  EXPECT_LT(m.completeness_observed.mean_mm, 0.25);
+  EXPECT_GT(m.fscore_observed, 0.75);
+  EXPECT_LT(summary.accuracy_measured.mean_mm, 0.1);  // the issue's accuracy, on the measured surface
+  EXPECT_GT(summary.accuracy_fill.count, 0);
+  EXPECT_LT(summary.accuracy_fill.mean_mm, 2.0);
 
-  // The closing removes tunnels: without it the same scan has more handles.
+  // The closing of the measured band removes the last tunnels: without it the same scan has handles. Under the
+  // sanitizers this second fusion (the same code with one option changed) is left out for CI's time budget.
+  if (kSanitizedBuild) return;
   FuseScanOptions open = Options();
   open.evaluate = false;
-  open.fuse.tsdf.fill_closing_voxels = 0;
+  open.fuse.tsdf.fill_closing_observed_voxels = 0;
   const FuseScanSummary unclosed = FuseScan(*folder_ + "/session", *folder_ + "/model_unclosed", open);
-  std::printf("without the closing: Euler characteristic %lld\n",
+  std::printf("without the measured band's closing: Euler characteristic %lld\n",
               static_cast<long long>(unclosed.fuse.topology.euler_characteristic));
   EXPECT_TRUE(unclosed.fuse.topology.watertight_manifold());
   EXPECT_GT(topology.euler_characteristic, unclosed.fuse.topology.euler_characteristic);
