@@ -19,6 +19,17 @@ if(CCACHE_PROGRAM)
   set(CMAKE_CXX_COMPILER_LAUNCHER ${CCACHE_PROGRAM})
 endif()
 
+# LLVM's lld links the test binaries (PCL drags in VTK and Qt) about 10x faster than GNU ld: 0.7 s against 7 s of
+# CPU for tools/stria, measured here. Without lld the default linker is used.
+option(STRIA_USE_LLD "Link with lld when the compiler accepts -fuse-ld=lld" ON)
+if(STRIA_USE_LLD)
+  include(CheckLinkerFlag)
+  check_linker_flag(CXX -fuse-ld=lld STRIA_HAVE_LLD)
+  if(STRIA_HAVE_LLD)
+    add_link_options(-fuse-ld=lld)
+  endif()
+endif()
+
 # Every translation unit may name the version: STRIA_VERSION is "0.1.0".
 add_compile_definitions(STRIA_VERSION="${PROJECT_VERSION}")
 

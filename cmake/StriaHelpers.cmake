@@ -2,10 +2,12 @@
 #
 #   stria_add_library(NAME SRCS a.cc b.cc PUBLIC_LINK_LIBS ... PRIVATE_LINK_LIBS ...)
 #     builds the static library stria_<NAME> from src/<NAME>; headers are included as "<module>/<file>.h".
-#   stria_add_test(MODULE NAME SRCS a_test.cc LINK_LIBS ... [RELEASE_ONLY])
+#   stria_add_test(MODULE NAME SRCS a_test.cc LINK_LIBS ... [RELEASE_ONLY] [SLOW])
 #     builds a GoogleTest binary and registers it with CTest as <MODULE>/<NAME>. RELEASE_ONLY leaves the test out
 #     of sanitizer builds (STRIA_SANITIZE): for accuracy suites whose full-size scans take many minutes there and
-#     whose code runs under the sanitizers in smaller tests; the CMakeLists line that sets it says which.
+#     whose code runs under the sanitizers in smaller tests; the CMakeLists line that sets it says which. SLOW
+#     (a minute or more under the sanitizers) makes `ctest -j` start the test first, so a fresh build's run does
+#     not end with one long test alone on a core.
 
 set(STRIA_WARNING_FLAGS -Wall -Wextra -Wpedantic -Wshadow -Wnon-virtual-dtor -Wcast-align
     -Woverloaded-virtual -Wnull-dereference -Wdouble-promotion -Wformat=2 -Wimplicit-fallthrough)
@@ -37,7 +39,7 @@ function(stria_add_test)
   if(NOT STRIA_BUILD_TESTS)
     return()
   endif()
-  cmake_parse_arguments(ARG "RELEASE_ONLY" "MODULE;NAME" "SRCS;LINK_LIBS" ${ARGN})
+  cmake_parse_arguments(ARG "RELEASE_ONLY;SLOW" "MODULE;NAME" "SRCS;LINK_LIBS" ${ARGN})
   if(ARG_RELEASE_ONLY AND STRIA_SANITIZE)
     return()
   endif()
@@ -48,4 +50,7 @@ function(stria_add_test)
   add_test(NAME ${ARG_MODULE}/${ARG_NAME} COMMAND ${target})
   set_tests_properties(${ARG_MODULE}/${ARG_NAME} PROPERTIES
       ENVIRONMENT "STRIA_SOURCE_DIR=${PROJECT_SOURCE_DIR};STRIA_BINARY_DIR=${PROJECT_BINARY_DIR}")
+  if(ARG_SLOW)
+    set_tests_properties(${ARG_MODULE}/${ARG_NAME} PROPERTIES COST 1000)
+  endif()
 endfunction()

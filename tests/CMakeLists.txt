@@ -4,7 +4,7 @@ stria_add_test(MODULE e2e NAME cli_test SRCS cli_test.cc LINK_LIBS stria_util op
 add_dependencies(test_e2e_cli_test stria)
 # The calibration wizard typed at on a pseudo-terminal (forkpty) like an operator.
 stria_add_test(MODULE e2e NAME calibrate_wizard_test SRCS calibrate_wizard_test.cc
-  LINK_LIBS stria_calib stria_sim stria_geometry stria_util)
+  LINK_LIBS stria_calib stria_sim stria_geometry stria_util SLOW)
 add_dependencies(test_e2e_calibrate_wizard_test stria)
 # ChArUco boards through stria simulate and stria calibrate, partial views included.
 stria_add_test(MODULE e2e NAME charuco_cli_test SRCS charuco_cli_test.cc LINK_LIBS stria_sim stria_geometry stria_util)

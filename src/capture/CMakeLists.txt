@@ -35,7 +35,7 @@ if(STRIA_BUILD_TESTS AND NOT STRIA_SANITIZE)
   add_test(NAME capture/usb_gadget_qemu
            COMMAND ${CMAKE_CURRENT_SOURCE_DIR}/qemu/run-usb-gadget-test ${PROJECT_BINARY_DIR}/qemu-usb-gadget
                    $<TARGET_FILE:dlpc350_gadget_responder> $<TARGET_FILE:dlpc350_gadget_check>)
-  set_tests_properties(capture/usb_gadget_qemu PROPERTIES SKIP_RETURN_CODE 77 TIMEOUT 300)
+  set_tests_properties(capture/usb_gadget_qemu PROPERTIES SKIP_RETURN_CODE 77 TIMEOUT 300 COST 1000)
 endif()
 
 # Camera: V4L2 system calls behind V4l2Io, a fake device for tests, V4l2Camera (docs/devices.md).
@@ -60,5 +60,5 @@ if(STRIA_BUILD_TESTS AND NOT STRIA_SANITIZE)
   add_test(NAME capture/vivid_qemu
            COMMAND ${CMAKE_CURRENT_SOURCE_DIR}/qemu/run-vivid-test ${PROJECT_BINARY_DIR}/qemu-vivid
                    $<TARGET_FILE:vivid_check>)
-  set_tests_properties(capture/vivid_qemu PROPERTIES SKIP_RETURN_CODE 77 TIMEOUT 600)
+  set_tests_properties(capture/vivid_qemu PROPERTIES SKIP_RETURN_CODE 77 TIMEOUT 600 COST 1000)
 endif()

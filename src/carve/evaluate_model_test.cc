@@ -7,6 +7,8 @@
 #include <limits>
 #include <random>
 #include <string>
+#include <utility>
+#include <vector>
 
 #include <gtest/gtest.h>
 
@@ -72,6 +74,35 @@ TEST(TriangleIndex, MatchesBruteForce) {
 }
 
 // The closest point of a triangle in each of its seven Voronoi regions (three corners, three edges, the face).
+// The observed / unobserved split follows the flags given for TruthSamples: truth is two parallel 20 mm squares
+// (z = 0 and z = 10), the model has the first exactly and the second 1 mm off; with the z = 0 samples flagged
+// observed, the observed figures are 0 and the unobserved 1 mm (flags in another sample order would mix them).
+TEST(EvaluateModel, SplitsByTheFlagsOfTruthSamples) {
+  auto squares = [](double second_z) {
+    TriangleMesh mesh;
+    for (const double z : {0.0, second_z}) {
+      const int base = static_cast<int>(mesh.vertices.size());
+      for (const auto& [x, y] : {std::pair{0.0, 0.0}, {20.0, 0.0}, {20.0, 20.0}, {0.0, 20.0}}) {
+        mesh.vertices.emplace_back(x, y, z);
+      }
+      mesh.faces.emplace_back(base, base + 1, base + 2);
+      mesh.faces.emplace_back(base, base + 2, base + 3);
+    }
+    return mesh;
+  };
+  const TriangleMesh truth = squares(10), model = squares(11);
+  ModelEvaluationOptions options;
+  options.sample_spacing_mm = 0.5;
+  std::vector<uint8_t> observed;
+  for (const Eigen::Vector3d& sample : TruthSamples(truth, options)) observed.push_back(sample.z() < 5);
+  const ModelMetrics m = EvaluateModel(model, truth, observed, options);
+  EXPECT_NEAR(m.completeness_observed.mean_mm, 0.0, 1e-9);
+  EXPECT_NEAR(m.completeness_unobserved.mean_mm, 1.0, 1e-9);
+  EXPECT_NEAR(m.accuracy_observed.mean_mm, 0.0, 1e-9);
+  EXPECT_NEAR(m.accuracy_unobserved.mean_mm, 1.0, 1e-9);
+  EXPECT_NEAR(static_cast<double>(m.truth_observed_samples), 1600.0, 80.0);  // half of 2 x 400 mm² / 0.25 mm²
+}
+
 TEST(ClosestPointOnTriangle, EachRegion) {
   const Eigen::Vector3d a(0, 0, 0), b(4, 0, 0), c(0, 4, 0);
   const auto closest = [&](double x, double y, double z) { return ClosestPointOnTriangle({x, y, z}, a, b, c); };

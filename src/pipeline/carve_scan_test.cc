@@ -36,6 +36,7 @@ class CarveScanTest : public testing::Test {
     rig.rig = ScaledSimCalibration(0.25);
     rig.scene.name = "bunny";
     rig.scene.size_mm = 100;
+    rig.photometry.supersampling = kSanitizedBuild ? 1 : 2;  // 4x fewer rays under the sanitizers
     GrayCodeOptions code;
     code.projector_width = rig.rig.projector.width;
     code.projector_height = rig.rig.projector.height;
@@ -110,6 +111,28 @@ TEST_F(CarveScanTest, EmptySceneCarvesBackgroundRays) {
   std::printf("with the white frame only: %s\n", white.BriefReport().c_str());
   EXPECT_EQ(white.empty_scene_patterns, 1);
   EXPECT_GE(white.stats.background_pixels, with.stats.background_pixels);
+}
+
+// Shadow carving (docs/carving.md, *Shadow carving*): the views' projector-shadow pixels (dark under the white
+// frame, undecoded) carve the carve voxels the projector would light. The carve must still contain the whole true
+// surface, and can only shrink.
+TEST_F(CarveScanTest, ShadowCarvingKeepsTheTruth) {
+  const std::string session = *folder_ + "/session";
+  CarveScanOptions without = Options();
+  without.use_empty_scene = false;
+  CarveScanOptions with = without;
+  with.carve.shadow_carving = true;
+  const CarveScanSummary base = CarveScan(session, *folder_ + "/carve_no_shadow", without);
+  const CarveScanSummary shadow = CarveScan(session, *folder_ + "/carve_shadow", with);
+  std::printf("without shadow carving: %s\nwith it: %s\n", base.BriefReport().c_str(), shadow.BriefReport().c_str());
+  ASSERT_TRUE(shadow.has_truth);
+  EXPECT_GT(shadow.stats.shadow_pixels, 0);
+  EXPECT_GT(shadow.stats.shadow_carving_pixels, 0);
+  EXPECT_EQ(shadow.metrics.samples_outside, 0);
+  EXPECT_DOUBLE_EQ(shadow.metrics.containment, 1.0);
+  EXPECT_LE(shadow.stats.unknown_voxels, base.stats.unknown_voxels);
+  EXPECT_GE(shadow.metrics.iou, base.metrics.iou);
+  EXPECT_THAT(ReadFile(*folder_ + "/carve_shadow/report.json"), HasSubstr("\"shadow_pixels\""));
 }
 
 TEST_F(CarveScanTest, ViewWithoutPointsIsLeftOut) {

@@ -7,6 +7,6 @@ stria_add_library(wizard
   PUBLIC_LINK_LIBS stria_calib stria_pipeline stria_sim stria_capture stria_util opencv_core
   PRIVATE_LINK_LIBS opencv_imgproc opencv_calib3d)
 
-stria_add_test(MODULE wizard NAME wizard_test SRCS wizard_test.cc LINK_LIBS stria_wizard)
+stria_add_test(MODULE wizard NAME wizard_test SRCS wizard_test.cc LINK_LIBS stria_wizard SLOW)
 stria_add_test(MODULE wizard NAME response_test SRCS response_test.cc LINK_LIBS stria_wizard)
 stria_add_test(MODULE wizard NAME turntable_step_test SRCS turntable_step_test.cc LINK_LIBS stria_wizard)
