@@ -24,6 +24,12 @@ function(stria_target_defaults target)
   target_compile_options(${target} PRIVATE ${STRIA_WARNING_FLAGS} ${STRIA_SANITIZE_FLAGS})
   if(STRIA_SANITIZE)
     target_link_options(${target} PRIVATE ${STRIA_SANITIZE_FLAGS})
+    # Under __SANITIZE_ADDRESS__ Eigen stops trusting malloc's 16-byte alignment and allocates with its own
+    # offset (handmade_aligned_malloc), while Debian's libceres.a, built without the sanitizer, frees with plain
+    # free(). When the linker merges the two inline copies (at -O1 it keeps Eigen's resize out of line) a matrix
+    # allocated on one side is freed on the other: ASan's "bad-free" inside ceres::Covariance, seen in
+    # calib/calibrate_test. malloc, ASan's included, aligns to 16 bytes on x86-64, so Eigen may use it as is.
+    target_compile_definitions(${target} PRIVATE EIGEN_MALLOC_ALREADY_ALIGNED=1)
   endif()
 endfunction()
 
@@ -47,7 +53,13 @@ function(stria_add_test)
   add_executable(${target} ${ARG_SRCS})
   target_link_libraries(${target} PRIVATE ${ARG_LINK_LIBS} stria_test_main GTest::gtest GTest::gmock)
   stria_target_defaults(${target})
-  add_test(NAME ${ARG_MODULE}/${ARG_NAME} COMMAND ${target})
+  if(STRIA_SANITIZE)
+    # The sanitizer runtime's leak checker sometimes crashes at exit after every check passed
+    # (tools/run-sanitized-test says when it reruns, and why).
+    add_test(NAME ${ARG_MODULE}/${ARG_NAME} COMMAND ${PROJECT_SOURCE_DIR}/tools/run-sanitized-test $<TARGET_FILE:${target}>)
+  else()
+    add_test(NAME ${ARG_MODULE}/${ARG_NAME} COMMAND ${target})
+  endif()
   set_tests_properties(${ARG_MODULE}/${ARG_NAME} PROPERTIES
       ENVIRONMENT "STRIA_SOURCE_DIR=${PROJECT_SOURCE_DIR};STRIA_BINARY_DIR=${PROJECT_BINARY_DIR}")
   if(ARG_SLOW)
