@@ -69,8 +69,10 @@ class Terminal {
     const std::string text = line + "\n";
     ASSERT_EQ(write(master_, text.data(), text.size()), static_cast<ssize_t>(text.size()));
   }
+  // Reads the rest of the output until the child closes the terminal (up to 600 s: the last step of a
+  // sanitizer build's wizard can run minutes without printing), then reaps it.
   int Wait() {
-    UntilPrompt(120);
+    UntilPrompt(600);
     int status = 0;
     waitpid(pid_, &status, 0);
     exited_ = true;
