@@ -4,6 +4,7 @@
 #include <cmath>
 #include <filesystem>
 #include <limits>
+#include <memory>
 
 #include "geometry/rigid3.h"
 #include "geometry/turntable.h"
@@ -93,28 +94,43 @@ void AddStep(const SimSceneOptions& options, Scene* scene) {
   for (const SceneFace& face : local) scene->faces.push_back(TransformFace(face, camera_from_plate));
 }
 
-// The chessboard: one white face for the board and its margin, and the black squares 1e-4 mm in front of it
-// (toward the camera), so that a ray tests half as many faces as with one face per square. The offset moves a
-// corner's image by less than 1e-6 px and shadows a sliver of 1e-4 mm beside the black squares.
-constexpr double kBoardBlackOffsetMm = 1e-4;
+// The chessboard: one face (the squares and a one-square margin) whose albedo at a hit is looked up from the
+// square the hit falls in, in the board frame: square edges are exact and a ray tests one face, not one per
+// black square.
+struct ChessboardAlbedo {
+  int cols = 0, rows = 0;  // inner corners
+  double square_mm = 0;
+  double white = 1, black = 0;
+  Rigid3d board_from_camera;
+
+  double At(const Eigen::Vector3d& point_in_camera) const {
+    const Eigen::Vector3d p = board_from_camera * point_in_camera;
+    // Square (a, b) spans [a s, (a + 1) s] x [b s, (b + 1) s]; the squares are a, b = -1 .. cols - 1 (rows - 1),
+    // the top-left one (-1, -1) black, as OpenCV's boards.
+    const int a = static_cast<int>(std::floor(p.x() / square_mm));
+    const int b = static_cast<int>(std::floor(p.y() / square_mm));
+    if (a < -1 || b < -1 || a >= cols || b >= rows) return white;  // the margin
+    return (a + b) % 2 == 0 ? black : white;
+  }
+};
 
 void AddBoard(const SimSceneOptions& options, Scene* scene) {
   const double s = options.board_square_mm;
-  const Eigen::Vector3d toward_camera = -Eigen::Vector3d::UnitZ();
-  std::vector<SceneFace> local;
-  // White: the squares span [-s, cols s] x [-s, rows s]; the margin adds one square on every side.
+  auto albedo = std::make_shared<ChessboardAlbedo>();
+  albedo->cols = options.board_cols;
+  albedo->rows = options.board_rows;
+  albedo->square_mm = s;
+  albedo->white = options.albedo;
+  albedo->black = options.board_black_albedo;
+  albedo->board_from_camera = Inverse(options.camera_from_board);
+  // The squares span [-s, cols s] x [-s, rows s]; the margin adds one square on every side.
   const double x0 = -2 * s, x1 = (options.board_cols + 1) * s, y0 = -2 * s, y1 = (options.board_rows + 1) * s;
-  local.push_back(Rectangle(Eigen::Vector3d((x0 + x1) / 2, (y0 + y1) / 2, 0), Eigen::Vector3d((x1 - x0) / 2, 0, 0),
-                            Eigen::Vector3d(0, (y1 - y0) / 2, 0), toward_camera, 1, options.albedo));
-  for (int b = -1; b < options.board_rows; ++b) {
-    for (int a = -1; a < options.board_cols; ++a) {
-      if ((a + b) % 2 != 0) continue;  // white
-      local.push_back(Rectangle(Eigen::Vector3d((a + 0.5) * s, (b + 0.5) * s, -kBoardBlackOffsetMm),
-                                Eigen::Vector3d(s / 2, 0, 0), Eigen::Vector3d(0, s / 2, 0), toward_camera, 1,
-                                options.board_black_albedo));
-    }
-  }
-  for (const SceneFace& face : local) scene->faces.push_back(TransformFace(face, options.camera_from_board));
+  const SceneFace local = Rectangle(Eigen::Vector3d((x0 + x1) / 2, (y0 + y1) / 2, 0),
+                                    Eigen::Vector3d((x1 - x0) / 2, 0, 0), Eigen::Vector3d(0, (y1 - y0) / 2, 0),
+                                    -Eigen::Vector3d::UnitZ(), 1, options.albedo);
+  SceneFace face = TransformFace(local, options.camera_from_board);
+  face.albedo_at = [albedo](const Eigen::Vector3d& point) { return albedo->At(point); };
+  scene->faces.push_back(face);
 }
 
 void AddGroove(const SimSceneOptions& options, Scene* scene) {
@@ -252,6 +268,10 @@ std::optional<double> IntersectFace(const SceneFace& face, const Ray& ray, doubl
   const double t = (face.offset - face.normal.dot(ray.origin)) / denominator;
   if (!(t > t_min && t < t_max)) return std::nullopt;
   const Eigen::Vector3d point = ray.origin + t * ray.direction;
+  const double from_centroid_sq = (point - face.centroid).squaredNorm();
+  const double outer = face.outer_radius_mm + kEdgeToleranceMm;
+  if (from_centroid_sq > outer * outer) return std::nullopt;
+  if (from_centroid_sq <= face.inner_radius_mm * face.inner_radius_mm) return t;
   for (size_t i = 0; i < face.edge_normals.size(); ++i) {
     if (face.edge_normals[i].dot(point) < face.edge_offsets[i] - kEdgeToleranceMm) return std::nullopt;
   }
@@ -341,6 +361,13 @@ SceneFace MakeFace(const std::vector<Eigen::Vector3d>& corners, int surface_id, 
     face.edge_normals.push_back(inward);
     face.edge_offsets.push_back(inward.dot(corners[i]));
   }
+  face.centroid = centroid;
+  face.inner_radius_mm = std::numeric_limits<double>::infinity();
+  for (size_t i = 0; i < n; ++i) {
+    face.inner_radius_mm = std::min(face.inner_radius_mm, face.edge_normals[i].dot(centroid) - face.edge_offsets[i]);
+    face.outer_radius_mm = std::max(face.outer_radius_mm, (corners[i] - centroid).norm());
+  }
+  face.inner_radius_mm = std::max(face.inner_radius_mm, 0.0);
   return face;
 }
 

@@ -30,6 +30,11 @@ struct SceneFace {
   double offset = 0;
   std::vector<Eigen::Vector3d> edge_normals;  // unit, in the plane, pointing inward
   std::vector<double> edge_offsets;           // inside: edge_normals[i] . x >= edge_offsets[i]
+  // Circles about `centroid` in the face's plane that answer most hits without the edge tests: a point within
+  // inner_radius_mm is inside every edge, one beyond outer_radius_mm (the farthest corner) is outside the face.
+  Eigen::Vector3d centroid = Eigen::Vector3d::Zero();
+  double inner_radius_mm = 0;
+  double outer_radius_mm = 0;
   int surface_id = 0;
   double albedo = 1;
   // When set, the albedo at a point of the face (camera frame, mm) instead of `albedo`: printed patterns drawn

@@ -42,9 +42,10 @@ class Scene;  // sim/scenes.h
 //           margin one square wide, at camera_from_board (distance_mm and the tilts are not used). Board frame:
 //           origin at the top-left inner corner, x along a row of inner corners, y down the board, z into it
 //           (the printed side faces -z); inner corner (i, j) is at (i s, j s, 0). White squares and the margin
-//           have `albedo`, black squares board_black_albedo (raised 1e-4 mm toward the camera, see scenes.cc); the
-//           whole board is surface 1. With board_marker_mm > 0 it is a ChArUco board (same squares and frame;
-//           an ArUco marker in every white square, its cells drawn exactly by a cell-grid albedo on the face).
+//           have `albedo`, black squares board_black_albedo (one face; the albedo at a hit comes from the square
+//           it falls in, so square edges are exact); the whole board is surface 1. With board_marker_mm > 0 it is
+//           a ChArUco board (same squares and frame; an ArUco marker in every white square, its cells drawn
+//           exactly the same way).
 // Objects (sphere, box, bunny, mesh) stand before a fronto-parallel backdrop when `backdrop` is set. Surface ids
 // number the faces (every planar face its own id), spheres and the mesh from 1 in the order above; the backdrop
 // comes last.
