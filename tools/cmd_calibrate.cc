@@ -108,8 +108,8 @@ int RunCalibrate(int argc, char** argv) {
   flags.AddBool("fix-principal-point", &calibrate.fix_principal_point, "keep cx, cy at the image centre");
   flags.AddInt("min-views", &calibrate.min_views, "usable poses needed");
   flags.AddBool("dense", &calibrate.dense,
-                "also fit the decoded board pixels (plane-constrained projector residuals, docs/calibration.md); "
-                "their sigmas are optimistic");
+                "also fit the decoded board pixels (plane-constrained projector residuals; with --fix-k3 the "
+                "plane check of docs/calibration.md)");
   flags.AddInt("dense-samples", &args.options.dense_samples, "--dense: decoded board pixels kept per pose");
   flags.AddBool("no-cross-validation", &no_cross_validation, "skip leave-one-pose-out (faster)");
   flags.AddString("report", &args.report, "wizard: folder of the full report (default: <out without .yaml>_report)");

@@ -13,7 +13,7 @@ stria_add_test(MODULE calib NAME calibrate_session_test SRCS calibrate_session_t
 stria_add_test(MODULE calib NAME calibrate_accuracy_test SRCS calibrate_accuracy_test.cc LINK_LIBS stria_calib stria_sim
                RELEASE_ONLY)
 stria_add_test(MODULE calib NAME calibrate_session_accuracy_test SRCS calibrate_session_accuracy_test.cc
-               LINK_LIBS stria_calib stria_sim RELEASE_ONLY)
+               LINK_LIBS stria_calib stria_sim stria_triangulate RELEASE_ONLY)
 stria_add_test(MODULE calib NAME kamino_calib_test SRCS kamino_calib_test.cc LINK_LIBS stria_calib stria_triangulate
                opencv_imgcodecs opencv_imgproc)
 if(STRIA_BUILD_TESTS)

@@ -73,8 +73,9 @@ struct CalibrateOptions {
   // camera pixel's ray (through the camera lens) meets its pose's board plane and that point, projected into the
   // projector, is compared with the decoded position. They get their own robust sigma, weight and outlier
   // rejection (as the corners of a device); they do not enter the corner RMS figures, the view rejection or the
-  // cross-validation. Their errors are correlated (the decoder smooths along stripe edges), so the sigmas of a
-  // dense solve are optimistic.
+  // cross-validation. Their sigma is taken as independent per sample: on 20 rendered poses (docs/calibration.md)
+  // the mean decoder error over blocks of neighbouring samples had 0.93-1.24 times the variance independence
+  // predicts, and the parameters stayed within 3 reported sigmas of the truth.
   bool dense = false;
 
   std::string Check() const;

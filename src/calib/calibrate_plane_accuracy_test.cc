@@ -9,9 +9,7 @@
 #include <gtest/gtest.h>
 
 #include "calib/calib_test_boards.h"
-#include "decode/gray_decode.h"
-#include "geometry/fit.h"
-#include "triangulate/triangulate.h"
+#include "calib/calib_test_plane.h"
 #include "util/test_util.h"
 
 namespace stria {
@@ -20,56 +18,6 @@ namespace {
 constexpr double kScale = 0.5;
 constexpr double kCornerNoisePx = 0.1;
 constexpr int kDensePerView = 1000;
-
-struct PlaneScan {
-  RigCalibration truth;
-  CodeMap codes;
-  double decoder_error_px = 0;  // RMS per coordinate of the decoded (u, v) against the exact ones
-};
-
-PlaneScan ScanPlane() {
-  PlaneScan scan;
-  scan.truth = ScaledSimCalibration(kScale);
-  SimRigOptions options;
-  options.rig = scan.truth;
-  options.scene.name = "plane";  // 500 mm out, tilted 15 deg about y and 5 deg about x: it fills both images
-  options.seed = 5;
-  const SimRig rig(options);
-  GrayCodeOptions code;
-  code.projector_width = scan.truth.projector.width;
-  code.projector_height = scan.truth.projector.height;
-  const std::vector<GrayFrame> frames = GrayCodeFrames(code);
-  std::vector<cv::Mat> images;
-  for (size_t i = 0; i < frames.size(); ++i) {
-    images.push_back(rig.Render(RenderGrayFrame(code, frames[i]), static_cast<int>(i)));
-  }
-  scan.codes = DecodeGray(code, images);
-  double sum2 = 0;
-  int count = 0;
-  for (int y = 0; y < scan.codes.u.rows; ++y) {
-    for (int x = 0; x < scan.codes.u.cols; ++x) {
-      const double du = scan.codes.u.at<float>(y, x) - rig.truth().u.at<float>(y, x);
-      const double dv = scan.codes.v.at<float>(y, x) - rig.truth().v.at<float>(y, x);
-      if (!std::isfinite(du) || !std::isfinite(dv) || std::abs(du) > 1 || std::abs(dv) > 1) continue;
-      sum2 += du * du + dv * dv;
-      count += 2;
-    }
-  }
-  scan.decoder_error_px = std::sqrt(sum2 / std::max(count, 1));
-  return scan;
-}
-
-PlaneFit FitScan(const RigCalibration& calibration, const CodeMap& codes) {
-  const DepthResult depth = Triangulate(calibration, codes);
-  std::vector<Eigen::Vector3d> points;
-  for (int y = 0; y < depth.points.rows; ++y) {
-    for (int x = 0; x < depth.points.cols; ++x) {
-      const cv::Vec3f p = depth.points.at<cv::Vec3f>(y, x);
-      if (std::isfinite(p[2])) points.emplace_back(p[0], p[1], p[2]);
-    }
-  }
-  return FitPlane(points);
-}
 
 void PrintResult(const char* what, int seed, const PlaneFit& fit, const PlaneFit& truth, const CalibrationResult& r) {
   std::printf("%s, poses seed %d: plane RMS %.4f mm (%.3f x the true calibration's), projection sigma camera max "
@@ -87,7 +35,7 @@ void PrintResult(const char* what, int seed, const PlaneFit& fit, const PlaneFit
 // per-pixel noise (about 0.01 projector px) is a tenth of the corner noise, and a bound of 10 % of it is below
 // what 20 x 165 corners at 0.1 px determine.
 TEST(PlaneCheck, TwentyPosesWithDenseSamplesScanThePlaneWithinTenPercent) {
-  const PlaneScan scan = ScanPlane();
+  const PlaneScan scan = ScanPlane(kScale);
   const PlaneFit truth = FitScan(scan.truth, scan.codes);
   std::printf("true calibration: plane RMS %.4f mm over %d points; decoder error %.4f px per coordinate\n",
               truth.rms_mm, truth.num_points, scan.decoder_error_px);

@@ -1,30 +1,61 @@
 // A 20-pose calibration through the simulated rig's render path and the Gray decoder: the detected camera corners
 // and the local-homography projector corners against the exact corners, then the joint calibration against the
-// rig's true calibration, with the corners alone and with the dense plane-constrained samples. Release only: the
-// sanitizer pass of tools/run-tests excludes calib/.*accuracy_test by name (rendering 20 poses there took minutes;
-// calibrate_session_test runs the same code on fewer poses).
+// rig's true calibration, with the corners alone and with the dense plane-constrained samples; and the issue's
+// plane check on the same rendered poses (a rendered plane scan triangulated with the recovered and with the true
+// calibration). Release only: the sanitizer pass of tools/run-tests excludes calib/.*accuracy_test by name
+// (rendering 20 poses there took minutes; calibrate_session_test runs the same code on fewer poses).
 #include "calib/calibrate_session.h"
 
 #include <cmath>
+#include <cstdio>
+#include <utility>
+#include <vector>
 
 #include <gtest/gtest.h>
 
 #include "calib/calib_test_boards.h"
+#include "calib/calib_test_plane.h"
 #include "util/test_util.h"
 
 namespace stria {
 namespace {
 
+// The 20 rendered poses (seed 21: the rig scaled by 0.5, 1 % noise, supersampling 2, the 9x7 board of 20 mm),
+// each checked by ObservePose (the path of stria calibrate), rendered once for both tests of this file.
+struct RenderedSession {
+  RenderedBoards poses;
+  SessionCalibrationOptions options;
+  std::vector<PoseCheck> checks;
+  CalibrationData data{NineBySevenBoard(), 1, 1, 1, 1};  // replaced with the rig's image sizes, then the views
+};
+
+const RenderedSession& TwentyRenderedPoses() {
+  static const RenderedSession session = [] {
+    RenderedSession s;
+    s.poses = MakeRenderedBoards(20, 21);
+    const RigCalibration& rig = s.poses.rig_options.rig;
+    s.data = CalibrationData(s.poses.board, rig.camera.width, rig.camera.height, rig.projector.width,
+                             rig.projector.height);
+    for (int view = 0; view < 20; ++view) {
+      s.checks.push_back(ObservePose(RenderBoardPose(s.poses, s.poses.rig_options, view), s.poses.code, s.poses.board,
+                                     s.options, view, "test session"));
+      if (s.checks.back().usable) s.data.AddView(s.checks.back().observation);
+    }
+    return s;
+  }();
+  return session;
+}
+
 TEST(CalibrateSession, RenderedTwentyPosesWithOnePercentNoise) {
-  const RenderedBoards poses = MakeRenderedBoards(20, 21);
-  const SessionCalibrationOptions options;
+  const RenderedSession& session = TwentyRenderedPoses();
+  const RenderedBoards& poses = session.poses;
+  const SessionCalibrationOptions& options = session.options;
   const RigCalibration& rig = poses.rig_options.rig;
-  CalibrationData data(poses.board, rig.camera.width, rig.camera.height, rig.projector.width, rig.projector.height);
+  const CalibrationData& data = session.data;
   double camera_sum = 0, projector_sum = 0;
   int camera_count = 0, projector_count = 0;
   for (int view = 0; view < 20; ++view) {
-    const PoseCheck check = ObservePose(RenderBoardPose(poses, poses.rig_options, view), poses.code, poses.board, options,
-                                        view, "test session");
+    const PoseCheck& check = session.checks[static_cast<size_t>(view)];
     ASSERT_TRUE(check.usable) << "pose " << view << ": " << check.reason;
     const BoardPoseTruth& truth = poses.truth.poses[view];
     for (int k = 0; k < poses.board.NumCorners(); ++k) {
@@ -36,7 +67,6 @@ TEST(CalibrateSession, RenderedTwentyPosesWithOnePercentNoise) {
       }
     }
     EXPECT_GE(check.projector_corners, poses.board.NumCorners() - 2) << "pose " << view;
-    data.AddView(check.observation);
   }
   const double camera_rms = std::sqrt(camera_sum / camera_count);
   const double projector_rms = std::sqrt(projector_sum / projector_count);
@@ -115,6 +145,79 @@ TEST(CalibrateSession, RenderedTwentyPosesWithOnePercentNoise) {
     EXPECT_LT(std::abs(dense_projector[i] - true_projector[i]), std::abs(projector[i] - true_projector[i]));
   }
   EXPECT_LT(d.rms_stereo_px, 0.2);
+}
+
+// The plane check through the full decode path: the 20 rendered poses above (board found by
+// cornerSubPix, projector corners from local homographies of the decoded codes, dense samples decoded on the
+// white squares), calibrated by Stria with the dense plane-constrained samples and the four-coefficient model of
+// the true lenses (k3 fixed); the default plane scene rendered and decoded once (calib_test_plane.h) and
+// triangulated with the recovered and with the true calibration. Asserted: plane-fit RMS within 10 % of the true
+// calibration's, and every free parameter within 3 reported sigmas of the truth. The same poses with the corners
+// alone are printed beside it (not asserted: several times the true calibration's RMS). This checks these
+// deterministic poses, not a property of every 20-pose set: other pose sets give 1.19-1.79 x, and these poses with
+// a cornerSubPix half window of 9 give 1.44 x (docs/calibration.md: the detected camera corners' errors limit it),
+// so a change of the corner detector or the renderer can move the ratio past 1.1 without the solver regressing.
+TEST(CalibrateSession, PlaneScannedWithTheRenderedCalibrationWithinTenPercent) {
+  const RenderedSession& session = TwentyRenderedPoses();
+  ASSERT_EQ(session.data.NumViews(), 20);
+  const RigCalibration& rig = session.poses.rig_options.rig;
+  const PlaneScan scan = ScanPlane(0.5);
+  const PlaneFit truth = FitScan(scan.truth, scan.codes);
+  ASSERT_TRUE(truth.ok);
+  std::printf("true calibration: plane RMS %.4f mm over %d points; decoder error on the plane %.4f px\n", truth.rms_mm,
+              truth.num_points, scan.decoder_error_px);
+  const auto solve = [&](bool dense, bool fix_k3) {
+    CalibrateOptions options = session.options.calibrate;
+    options.cross_validation = false;
+    options.dense = dense;
+    options.fix_k3 = fix_k3;
+    const CalibrationResult r = session.data.Solve(options);
+    EXPECT_TRUE(r.ok) << r.failure;
+    const PlaneFit fit = FitScan(r.calibration, scan.codes);
+    EXPECT_TRUE(fit.ok);
+    std::printf("%s, k3 %s: plane RMS %.4f mm (%.3f x the true calibration's); projection sigma max camera %.3f, "
+                "projector %.3f px; dense samples %d (sigma %.4f px)\n",
+                dense ? "corners + dense" : "corners alone", fix_k3 ? "fixed" : "free", fit.rms_mm,
+                fit.rms_mm / truth.rms_mm, r.camera_projection_sigma_max_px, r.projector_projection_sigma_max_px,
+                r.dense_points, r.sigma_dense_px);
+    return std::make_pair(r, fit);
+  };
+  const auto [result, fit] = solve(true, true);
+  ASSERT_TRUE(result.ok);
+  EXPECT_LT(fit.rms_mm, 1.1 * truth.rms_mm);  // measured 1.014 x
+
+  // 3 sigmas (measured: at most 1.55 sigma, camera fy).
+  const RigCalibration& c = result.calibration;
+  const auto camera = c.camera.Params(), true_camera = rig.camera.Params();
+  const auto projector = c.projector.Params(), true_projector = rig.projector.Params();
+  const char* names[] = {"fx", "fy", "cx", "cy", "k1", "k2", "p1", "p2", "k3"};
+  for (int i = 0; i < LensModel::kNumParams; ++i) {
+    std::printf("%s: camera error %+.5f (sigma %.5f), projector error %+.5f (sigma %.5f)\n", names[i],
+                camera[i] - true_camera[i], result.camera_sigma[i], projector[i] - true_projector[i],
+                result.projector_sigma[i]);
+    if (i == 8) {  // k3 is fixed at the truth's 0
+      EXPECT_EQ(camera[i], 0.0);
+      EXPECT_EQ(projector[i], 0.0);
+      continue;
+    }
+    EXPECT_LT(std::abs(camera[i] - true_camera[i]), 3 * result.camera_sigma[i]) << "camera " << names[i];
+    EXPECT_LT(std::abs(projector[i] - true_projector[i]), 3 * result.projector_sigma[i]) << "projector " << names[i];
+  }
+  const Eigen::AngleAxisd rotation(c.projector_from_camera.rotation), true_rotation(rig.projector_from_camera.rotation);
+  const Eigen::Vector3d rotation_error_deg =
+      (rotation.angle() * rotation.axis() - true_rotation.angle() * true_rotation.axis()) * 180 / M_PI;
+  const Eigen::Vector3d translation_error =
+      c.projector_from_camera.translation - rig.projector_from_camera.translation;
+  for (int i = 0; i < 3; ++i) {
+    std::printf("projector_from_camera %d: rotation error %+.5f deg (sigma %.5f), translation error %+.4f mm (sigma "
+                "%.4f)\n", i, rotation_error_deg(i), result.rotation_sigma_deg(i), translation_error(i),
+                result.translation_sigma_mm(i));
+    EXPECT_LT(std::abs(rotation_error_deg(i)), 3 * result.rotation_sigma_deg(i));
+    EXPECT_LT(std::abs(translation_error(i)), 3 * result.translation_sigma_mm(i));
+  }
+  // For the record (not asserted): the corners alone, with k3 fixed and free (measured 2.66 x and 21.8 x).
+  solve(false, true);
+  solve(false, false);
 }
 
 }  // namespace
