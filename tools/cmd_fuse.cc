@@ -16,6 +16,14 @@ void AddFuseFlags(FlagParser* flags, FuseScanOptions* options, std::string* regi
   flags->AddBool("carve", &options->use_carve, "bound the hole filling by the carve (src/carve)");
   flags->AddInt("fill-closing", &options->fuse.tsdf.fill_closing_voxels,
                 "close gaps of about 2 N voxels in the hole filling's solid (tunnels of seen-through pixels)");
+  flags->AddInt("fill-diffusion", &options->fuse.tsdf.diffusion_iterations,
+                "sweeps of the fill's volumetric diffusion beside the measured surface (0 = off)");
+  flags->AddBool("fill-diffusion-topology", &options->fuse.tsdf.diffusion_keeps_topology,
+                 "the diffusion keeps the fill's genus (moves only simple voxels outside)");
+  flags->AddBool("genus-zero", &options->fuse.tsdf.genus_zero,
+                 "make the surface a sphere (one part, no handle; for objects of genus 0)");
+  flags->AddInt("fill-diffusion-band", &options->fuse.tsdf.diffusion_band_voxels,
+                "the diffusion's reach from the measured surface, voxels");
   flags->AddDouble("support-band", &options->support_band_mm,
                    "band above the plate where the object's cross-section is extruded down, mm (0 = off)");
   flags->AddDouble("carve-voxel", &options->carve.voxel_mm, "the carve's voxel edge, mm");
@@ -31,6 +39,10 @@ void AddFuseFlags(FlagParser* flags, FuseScanOptions* options, std::string* regi
   flags->AddDouble("box-height", &options->box_height_mm, "working box: its height above the plate, mm");
   flags->AddString("reconstruction", &options->reconstruction,
                    "folder of the views' reconstructions (default: SESSION/reconstruction)");
+  flags->AddDouble("perturb-deg", &options->perturb_deg,
+                   "start from a turntable axis turned by this much and view angles off by +-this much, deg "
+                   "(the registration's check on a simulated session; docs/fusion.md)");
+  flags->AddDouble("perturb-mm", &options->perturb_mm, "start from a turntable axis moved this far across, mm");
   flags->AddBool("evaluate", &options->evaluate, "measure against the session's ground truth");
 }
 
@@ -61,7 +73,9 @@ int RunFuse(int argc, char** argv) {
                    "(views missing from the reconstruction are reconstructed first). Each view is filtered (depth\n"
                    "edges, outliers, grazing points), registered from the turntable poses (the axis and each view's\n"
                    "angle refined on the clouds, point to plane; --registration icp frees every view), and fused\n"
-                   "in a TSDF inside the carve; holes close where empty meets unseen space. Writes, in the\n"
+                   "in a TSDF inside the carve (made from the registered poses); holes close where empty meets\n"
+                   "unseen space, the fill beside the measured surface continuing it (volumetric diffusion), and\n"
+                   "the surface is made genus 0 (--genus-zero=false keeps handles). Writes, in the\n"
                    "turntable frame: mesh.ply, mesh.stl, mesh.obj, cloud.ply, cloud.pcd, fuse.json and report.json\n"
                    "(accuracy, completeness and F-score where the session has ground truth). docs/fusion.md explains.");
   flags.AddPositional("RECONSTRUCTION-OR-SESSION", &path, "reconstruction folder, or the session folder");

@@ -52,7 +52,7 @@ std::string FuseOptions::Check() const {
 }
 
 FuseResult Fuse(const LensModel& camera, const std::vector<FuseView>& views, const FuseOptions& options,
-                const CarveContains& carve) {
+                const CarveContains& carve, const CarveFromPoses& carve_from_poses) {
   ThrowIfInvalid(options, "FuseOptions");
   if (views.empty()) ThrowInputError("fusion", "no views were given", "Give at least one reconstructed view");
   for (const FuseView& view : views) {
@@ -135,7 +135,8 @@ FuseResult Fuse(const LensModel& camera, const std::vector<FuseView>& views, con
   result.cloud = VoxelDownsample(all, options.cloud_leaf_mm);
   result.stages.push_back({"cloud", SecondsSince(start)});
 
-  // 4. TSDF and surface.
+  // 4. TSDF and surface, inside the carve (made here from the registered poses when the caller asks).
+  const CarveContains contains = carve_from_poses ? carve_from_poses(result.camera_from_turntable) : carve;
   LogHeading("Fuse: TSDF at " + Fixed(options.tsdf.voxel_mm, 2) + " mm and surface");
   start = std::chrono::steady_clock::now();
   TsdfOptions tsdf = options.tsdf;
@@ -147,7 +148,7 @@ FuseResult Fuse(const LensModel& camera, const std::vector<FuseView>& views, con
                           result.camera_from_turntable[i]});
   }
   filtered.clear();
-  result.mesh = FuseTsdf(tsdf_views, camera, result.box_min, result.box_max, tsdf, carve, &result.tsdf,
+  result.mesh = FuseTsdf(tsdf_views, camera, result.box_min, result.box_max, tsdf, contains, &result.tsdf,
                          &result.vertex_observed);
   result.stages.push_back({"tsdf", SecondsSince(start)});
   result.topology = CheckMeshTopology(result.mesh);
@@ -171,6 +172,15 @@ std::string FuseResult::BriefReport() const {
   out << "volume: " << tsdf.voxels << " voxels (" << Fixed(tsdf.memory_mb, 0) << " MB), observed " << tsdf.observed
       << ", empty " << tsdf.empty << ", unseen " << tsdf.unseen << " (filled " << tsdf.filled << "), closed " << tsdf.closed
       << " (+" << tsdf.closed_observed << " measured), unsupported " << tsdf.unsupported << "\n";
+  if (tsdf.diffused > 0) {
+    out << "fill diffusion: " << tsdf.diffused << " voxels, " << tsdf.diffused_to_empty << " unseen ones outside ("
+        << tsdf.diffusion_kept_inside << " kept inside for the topology), " << tsdf.diffusion_sweeps
+        << " sweeps, last change " << tsdf.diffusion_last_change
+        << ", " << Fixed(tsdf.diffusion_seconds, 2) << " s\n";
+  }
+  out << "genus 0: " << tsdf.genus_zero_dropped << " voxels of other solid parts dropped, "
+      << tsdf.genus_zero_kept_inside << " outside voxels kept inside (caps of handles, cavities), "
+      << Fixed(tsdf.genus_zero_seconds, 2) << " s\n";
   out << "mesh: " << mesh.vertices.size() << " vertices, " << mesh.faces.size() << " faces, "
       << topology.components << " component(s), "
       << (topology.watertight_manifold() ? "watertight and manifold" : "NOT watertight/manifold") << " ("
@@ -228,6 +238,15 @@ void WriteFuseOutputs(const std::string& folder, const FuseResult& result) {
   json.Add("closed", result.tsdf.closed);
   json.Add("closed_observed", result.tsdf.closed_observed);
   json.Add("unsupported", result.tsdf.unsupported);
+  json.Add("diffused", result.tsdf.diffused);
+  json.Add("diffused_to_empty", result.tsdf.diffused_to_empty);
+  json.Add("diffusion_kept_inside", result.tsdf.diffusion_kept_inside);
+  json.Add("diffusion_last_change", result.tsdf.diffusion_last_change);
+  json.Add("diffusion_sweeps", result.tsdf.diffusion_sweeps);
+  json.Add("diffusion_seconds", result.tsdf.diffusion_seconds);
+  json.Add("genus_zero_dropped", result.tsdf.genus_zero_dropped);
+  json.Add("genus_zero_kept_inside", result.tsdf.genus_zero_kept_inside);
+  json.Add("genus_zero_seconds", result.tsdf.genus_zero_seconds);
   json.Add("memory_mb", result.tsdf.memory_mb);
   json.Add("components_kept", result.tsdf.components_kept);
   json.Add("components_dropped", result.tsdf.components_dropped);

@@ -3,6 +3,7 @@
 // hole filling, and a watertight manifold mesh. docs/fusion.md explains the choices and their measured numbers.
 #pragma once
 
+#include <functional>
 #include <string>
 #include <vector>
 
@@ -61,10 +62,16 @@ struct FuseResult {
   std::string BriefReport() const;
 };
 
-// Filters every view, registers them (unless skipped), fuses them and extracts the mesh. Throws InputError naming
-// the view when a view has no pose or no point survives its filtering, and for invalid options.
+// The hole filling's bound built from the poses the registration settled on (FuseResult::camera_from_turntable, one
+// per view): a carve must be made from the same poses as the TSDF, or the two disagree by the registration's
+// correction.
+using CarveFromPoses = std::function<CarveContains(const std::vector<Rigid3d>& camera_from_turntable)>;
+
+// Filters every view, registers them (unless skipped), fuses them and extracts the mesh. The TSDF's carve is
+// `carve_from_poses` called once after the registration when given, else `carve`. Throws InputError naming the
+// view when a view has no pose or no point survives its filtering, and for invalid options.
 FuseResult Fuse(const LensModel& camera, const std::vector<FuseView>& views, const FuseOptions& options = {},
-                const CarveContains& carve = {});
+                const CarveContains& carve = {}, const CarveFromPoses& carve_from_poses = {});
 
 // Writes into `folder` (created): mesh.ply, mesh.stl, mesh.obj, cloud.ply, cloud.pcd (turntable frame) and
 // fuse.json (options in brief, poses, per-view statistics, topology, times). Throws InputError when a file cannot

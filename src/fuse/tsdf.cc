@@ -6,9 +6,12 @@
 #include <array>
 #include <chrono>
 #include <cmath>
+#include <deque>
 #include <limits>
 #include <numeric>
+#include <queue>
 #include <unordered_map>
+#include <utility>
 
 #include "util/error.h"
 #include "util/options.h"
@@ -71,6 +74,277 @@ void BoxFilter(std::vector<uint8_t>* mask, int nx, int ny, int nz, int r, bool d
   }
 }
 
+// The 14 neighbours of a grid sample in the Kuhn triangulation (the tetrahedra of ExtractZeroLevel): the offsets
+// in {0,1}^3 other than 0 and their negatives. Bit n of a neighbourhood mask is kNeighbours[n].
+constexpr std::array<std::array<int, 3>, 14> kNeighbours = {{
+    {1, 0, 0}, {0, 1, 0}, {1, 1, 0}, {0, 0, 1}, {1, 0, 1}, {0, 1, 1}, {1, 1, 1},
+    {-1, 0, 0}, {0, -1, 0}, {-1, -1, 0}, {0, 0, -1}, {-1, 0, -1}, {0, -1, -1}, {-1, -1, -1},
+}};
+
+bool IsNeighbourOffset(int dx, int dy, int dz) {
+  for (const std::array<int, 3>& d : kNeighbours) {
+    if (d[0] == dx && d[1] == dy && d[2] == dz) return true;
+  }
+  return false;
+}
+
+// Number of connected parts of the neighbours in `mask`, two neighbours being connected when they share an edge
+// of the triangulation (their difference is itself a neighbour offset).
+int LinkComponents(uint32_t mask) {
+  int parts = 0;
+  uint32_t left = mask;
+  while (left) {
+    ++parts;
+    uint32_t frontier = left & (~left + 1);  // the lowest bit
+    left &= ~frontier;
+    while (frontier) {
+      const int a = __builtin_ctz(frontier);
+      frontier &= frontier - 1;
+      for (int b = 0; b < 14; ++b) {
+        if (!(left & (1u << b))) continue;
+        if (IsNeighbourOffset(kNeighbours[b][0] - kNeighbours[a][0], kNeighbours[b][1] - kNeighbours[a][1],
+                              kNeighbours[b][2] - kNeighbours[a][2])) {
+          left &= ~(1u << b);
+          frontier |= 1u << b;
+        }
+      }
+    }
+  }
+  return parts;
+}
+
+}  // namespace
+
+bool IsSimpleSample(uint32_t inside_neighbours) {
+  // The link of a sample (its 14 neighbours with the triangulation's edges between them) is a triangulated
+  // sphere; the triangulation is a flag complex, so the part of the link inside is the subcomplex induced by the
+  // inside neighbours. Changing the sample's side keeps the homotopy type of the inside and of the outside iff
+  // that part is contractible, i.e. (on a sphere, by Alexander duality) it and the rest are both non-empty and
+  // connected.
+  static const std::vector<uint8_t> table = [] {
+    std::vector<uint8_t> simple(1u << 14);
+    for (uint32_t mask = 0; mask < (1u << 14); ++mask) {
+      simple[mask] = LinkComponents(mask) == 1 && LinkComponents(~mask & ((1u << 14) - 1)) == 1;
+    }
+    return simple;
+  }();
+  STRIA_CHECK(inside_neighbours < (1u << 14)) << inside_neighbours;
+  return table[inside_neighbours] != 0;
+}
+
+namespace {
+
+// Volumetric diffusion of the hole filling (Davis, Marschner, Garr, Levoy 2002): within
+// options.diffusion_band_voxels of a measured voxel, every voxel without TSDF weight takes the mean of its six
+// neighbours (red-black successive over-relaxation, options.diffusion_iterations sweeps), so the field continues
+// the measured band's signed distance into the unseen space beside it. Measured voxels and voxels beyond the band
+// keep their values. Bounds keep the evidence: a voxel at F > 0 (seen through, outside the carve, or left empty by
+// the support band) stays >= kDiffusionBound (outside), a seen-through voxel that the closing made solid stays
+// <= -kDiffusionBound; only unseen voxels inside the carve (F = -1) may change sign.
+constexpr float kDiffusionBound = 1e-3f;
+// The sweeps end early once none changes F by more than this (in units of the truncation).
+constexpr float kDiffusionTolerance = 1e-5f;
+
+void DiffuseFill(const std::vector<float>& weight, const std::vector<uint8_t>& state, int nx, int ny, int nz,
+                 const TsdfOptions& options, int threads, std::vector<float>* field, TsdfStats* stats) {
+  const int px = nx + 2, py = ny + 2, pz = nz + 2;
+  auto padded_of = [&](int i, int j, int k) {
+    return (i + 1) + static_cast<int64_t>(px) * ((j + 1) + static_cast<int64_t>(py) * (k + 1));
+  };
+  std::vector<uint8_t> near(field->size(), 0);
+#pragma omp parallel for num_threads(threads) schedule(static)
+  for (int k = 0; k < nz; ++k) {
+    for (int j = 0; j < ny; ++j) {
+      for (int i = 0; i < nx; ++i) {
+        near[padded_of(i, j, k)] = weight[i + static_cast<int64_t>(nx) * (j + static_cast<int64_t>(ny) * k)] > 0;
+      }
+    }
+  }
+  BoxFilter(&near, px, py, pz, options.diffusion_band_voxels, true, threads);
+  // The free voxels by colour ((i + j + k) even or odd: each colour's neighbours are all of the other one), and
+  // each one's bound: 0 none, 1 stays >= kDiffusionBound, 2 stays <= -kDiffusionBound.
+  std::array<std::vector<int64_t>, 2> free_voxels;
+  std::array<std::vector<uint8_t>, 2> bounds;
+  for (int k = 0; k < nz; ++k) {
+    for (int j = 0; j < ny; ++j) {
+      for (int i = 0; i < nx; ++i) {
+        const int64_t index = i + static_cast<int64_t>(nx) * (j + static_cast<int64_t>(ny) * k);
+        const int64_t padded = padded_of(i, j, k);
+        if (!near[padded] || weight[index] > 0) continue;
+        const float f = (*field)[padded];
+        const uint8_t bound = f > 0 ? 1 : ((state[index] & kSeenEmpty) ? 2 : 0);
+        free_voxels[(i + j + k) & 1].push_back(padded);
+        bounds[(i + j + k) & 1].push_back(bound);
+      }
+    }
+  }
+  near = {};
+  const int64_t sx = 1, sy = px, sz = static_cast<int64_t>(px) * py;
+  const float omega = static_cast<float>(options.diffusion_relaxation);
+  float last_change = 0;
+  for (int sweep = 0; sweep < options.diffusion_iterations; ++sweep) {
+    float change = 0;
+    for (int colour = 0; colour < 2; ++colour) {
+      const std::vector<int64_t>& list = free_voxels[colour];
+      const std::vector<uint8_t>& bound = bounds[colour];
+      const int64_t count = static_cast<int64_t>(list.size());
+      float* f = field->data();
+#pragma omp parallel for num_threads(threads) schedule(static) reduction(max : change)
+      for (int64_t n = 0; n < count; ++n) {
+        const int64_t p = list[n];  // never on the padding: its neighbours are inside the padded grid
+        const float mean = (f[p - sx] + f[p + sx] + f[p - sy] + f[p + sy] + f[p - sz] + f[p + sz]) / 6.0f;
+        float value = f[p] + omega * (mean - f[p]);
+        if (bound[n] == 1) value = std::max(value, kDiffusionBound);
+        if (bound[n] == 2) value = std::min(value, -kDiffusionBound);
+        change = std::max(change, std::abs(value - f[p]));
+        f[p] = value;
+      }
+    }
+    last_change = change;
+    stats->diffusion_sweeps = sweep + 1;
+    if (change < kDiffusionTolerance) break;
+  }
+  // The unseen voxels the diffusion took outside (all were inside, at -1, before it).
+  std::vector<std::pair<float, int64_t>> to_empty;
+  for (int colour = 0; colour < 2; ++colour) {
+    for (size_t n = 0; n < free_voxels[colour].size(); ++n) {
+      const int64_t p = free_voxels[colour][n];
+      if (bounds[colour][n] == 0 && (*field)[p] > 0) to_empty.emplace_back((*field)[p], p);
+    }
+  }
+  stats->diffused = static_cast<int64_t>(free_voxels[0].size() + free_voxels[1].size());
+  stats->diffused_to_empty = static_cast<int64_t>(to_empty.size());
+  stats->diffusion_last_change = last_change;
+  if (!options.diffusion_keeps_topology) return;
+  // Keep the fill's topology: from the sides before the diffusion, move the voxels it took outside one at a time,
+  // the farthest outside first, and only while each move is simple (IsSimpleSample); repeat until none moves.
+  // A voxel that cannot move stays just inside.
+  std::sort(to_empty.begin(), to_empty.end(), [](const auto& a, const auto& b) { return a.first > b.first; });
+  for (const auto& [value, p] : to_empty) (*field)[p] = -kDiffusionBound;
+  std::array<int64_t, 14> offsets;
+  for (int n = 0; n < 14; ++n) offsets[n] = kNeighbours[n][0] * sx + kNeighbours[n][1] * sy + kNeighbours[n][2] * sz;
+  std::vector<uint8_t> moved(to_empty.size(), 0);
+  int64_t moved_count = 0;
+  for (bool any = true; any;) {
+    any = false;
+    for (size_t n = 0; n < to_empty.size(); ++n) {
+      if (moved[n]) continue;
+      const int64_t p = to_empty[n].second;
+      uint32_t inside = 0;
+      for (int b = 0; b < 14; ++b) inside |= static_cast<uint32_t>((*field)[p + offsets[b]] < 0) << b;
+      if (!IsSimpleSample(inside)) continue;
+      (*field)[p] = to_empty[n].first;
+      moved[n] = 1;
+      ++moved_count;
+      any = true;
+    }
+  }
+  stats->diffusion_kept_inside = stats->diffused_to_empty - moved_count;
+}
+
+// Makes the solid (F < 0) a ball: only its largest 14-connected part is kept (the others are set just outside),
+// then the outside is grown from the padding, the voxel of greatest F first, through voxels with F >= 0 and only
+// by simple voxels (IsSimpleSample). The grown outside is connected and the solid left stays contractible, so
+// its surface is a sphere. Voxels with F >= 0 the growth could not reach or not take (the caps of handles, the
+// cavities) are set just inside. The grid is the padded one (its border is outside).
+void MakeGenusZero(int px, int py, int pz, std::vector<float>* field, TsdfStats* stats) {
+  const int64_t sx = 1, sy = px, sz = static_cast<int64_t>(px) * py;
+  const int64_t total = sz * pz;
+  std::array<int64_t, 14> offsets;
+  for (int n = 0; n < 14; ++n) offsets[n] = kNeighbours[n][0] * sx + kNeighbours[n][1] * sy + kNeighbours[n][2] * sz;
+  auto on_border = [&](int64_t p) {
+    const int64_t i = p % sy, j = (p / sy) % py, k = p / sz;
+    return i == 0 || j == 0 || k == 0 || i == px - 1 || j == py - 1 || k == pz - 1;
+  };
+  std::vector<float>& f = *field;
+  // The solid's parts (the padding is never solid, so every neighbour of a solid voxel is in the grid).
+  std::vector<int32_t> part(static_cast<size_t>(total), -1);
+  std::vector<int64_t> part_size, stack;
+  for (int64_t seed = 0; seed < total; ++seed) {
+    if (!(f[seed] < 0) || part[seed] >= 0) continue;
+    const int32_t id = static_cast<int32_t>(part_size.size());
+    int64_t size = 0;
+    part[seed] = id;
+    stack.push_back(seed);
+    while (!stack.empty()) {
+      const int64_t p = stack.back();
+      stack.pop_back();
+      ++size;
+      for (const int64_t d : offsets) {
+        const int64_t q = p + d;
+        if (f[q] < 0 && part[q] < 0) {
+          part[q] = id;
+          stack.push_back(q);
+        }
+      }
+    }
+    part_size.push_back(size);
+  }
+  if (part_size.empty()) return;
+  const int32_t largest =
+      static_cast<int32_t>(std::max_element(part_size.begin(), part_size.end()) - part_size.begin());
+  for (int64_t p = 0; p < total; ++p) {
+    if (part[p] >= 0 && part[p] != largest) {
+      f[p] = kDiffusionBound;
+      ++stats->genus_zero_dropped;
+    }
+  }
+  part = {};
+  // Grow the outside. outside: 1 once taken (the border from the start); queued: waiting in `order`.
+  std::vector<uint8_t> outside(static_cast<size_t>(total), 0), queued(static_cast<size_t>(total), 0);
+  // The greatest F first: voxels at F = 1 (the most there is: empty space) in a first-in first-out queue, which
+  // is served before the heap of the others.
+  std::deque<int64_t> empty_order;
+  std::priority_queue<std::pair<float, int64_t>> order;
+  auto enqueue = [&](int64_t q) {
+    queued[q] = 1;
+    if (f[q] >= 1.0f) {
+      empty_order.push_back(q);
+    } else {
+      order.emplace(f[q], q);
+    }
+  };
+  for (int64_t p = 0; p < total; ++p) {
+    if (on_border(p)) outside[p] = 1;
+  }
+  auto push_neighbours = [&](int64_t p) {
+    for (const int64_t d : offsets) {
+      const int64_t q = p + d;
+      if (q < 0 || q >= total || outside[q] || queued[q] || f[q] < 0) continue;
+      enqueue(q);
+    }
+  };
+  for (int64_t p = 0; p < total; ++p) {
+    if (outside[p]) continue;
+    for (const int64_t d : offsets) {
+      const int64_t q = p + d;
+      if (q >= 0 && q < total && outside[q] && !(f[p] < 0) && !queued[p]) enqueue(p);
+    }
+  }
+  while (!empty_order.empty() || !order.empty()) {
+    int64_t p;
+    if (!empty_order.empty()) {
+      p = empty_order.front();
+      empty_order.pop_front();
+    } else {
+      p = order.top().second;
+      order.pop();
+    }
+    queued[p] = 0;
+    uint32_t inside = 0;
+    for (int b = 0; b < 14; ++b) inside |= static_cast<uint32_t>(!outside[p + offsets[b]]) << b;
+    if (!IsSimpleSample(inside)) continue;  // taken later if a neighbour's move makes it simple
+    outside[p] = 1;
+    push_neighbours(p);
+  }
+  for (int64_t p = 0; p < total; ++p) {
+    if (!outside[p] && !(f[p] < 0)) {
+      f[p] = -kDiffusionBound;
+      ++stats->genus_zero_kept_inside;
+    }
+  }
+}
+
 }  // namespace
 
 std::string TsdfOptions::Check() const {
@@ -81,6 +355,10 @@ std::string TsdfOptions::Check() const {
   STRIA_CHECK_OPTION_GE(fill_closing_voxels, 0);
   STRIA_CHECK_OPTION_GE(fill_closing_observed_voxels, 0);
   STRIA_CHECK_OPTION_GE(support_band_mm, 0.0);
+  STRIA_CHECK_OPTION_GE(diffusion_iterations, 0);
+  STRIA_CHECK_OPTION_GE(diffusion_band_voxels, 1);
+  STRIA_CHECK_OPTION_GT(diffusion_relaxation, 0.0);
+  STRIA_CHECK_OPTION_LT(diffusion_relaxation, 2.0);
   STRIA_CHECK_OPTION_GE(threads, 0);
   return {};
 }
@@ -393,6 +671,16 @@ TriangleMesh FuseTsdf(const std::vector<TsdfView>& views, const LensModel& camer
     }
     stats.closed = closed;
     stats.closed_observed = closed_observed;
+  }
+  if (options.fill_holes && options.diffusion_iterations > 0) {
+    const auto diffusion_start = std::chrono::steady_clock::now();
+    DiffuseFill(weight, state, nx, ny, nz, options, threads, &field, &stats);
+    stats.diffusion_seconds = SecondsSince(diffusion_start);
+  }
+  if (options.fill_holes && options.genus_zero) {
+    const auto genus_start = std::chrono::steady_clock::now();
+    MakeGenusZero(px, py, pz, &field, &stats);
+    stats.genus_zero_seconds = SecondsSince(genus_start);
   }
   stats.observed = observed;
   stats.empty = empty;

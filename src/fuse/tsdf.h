@@ -19,7 +19,9 @@
 // the field F = TSDF where observed, +1 where empty and, with fill_holes, -1 (solid) where unseen and inside the
 // carve (a callback; without one, every unseen voxel counts as inside the carve), +1 where unseen outside it.
 // The zero level of F closes the observed surface along the boundary between empty and unseen space, so the
-// mesh is watertight. The box is padded with empty voxels, so the surface never touches the border.
+// mesh is watertight. The box is padded with empty voxels, so the surface never touches the border. Beside the
+// measured band, the fill's values are then diffused from the measured ones (TsdfOptions::diffusion_iterations),
+// and the solid is made a ball (genus_zero).
 //
 // Surface extraction is marching tetrahedra (the Kuhn split of every cube into six tetrahedra around its main
 // diagonal, identical in all cubes, so neighbouring cubes share their face diagonals): vertices lie on tetrahedron
@@ -54,9 +56,11 @@ struct TsdfOptions {
   // morphologically by this many voxels (a cube of side 2 r + 1): seen-through voxels WITHOUT TSDF weight in
   // gaps narrower than about 2 r voxels inside it become solid. A single seen-through pixel ray leaves a tube of
   // empty voxels through unseen space; each such tube is a tunnel (a handle) of the surface. 0 = off.
-  // 2 (a 5x5x5 cube): with the measured band closed by 1 (below), the decoded bunny is genus 0 on the full rig
-  // with 2 (Euler 0 with 1) and at 0.4 scale with both (docs/fusion.md "Decoded views").
-  int fill_closing_voxels = 2;
+  // With 2 (a 5x5x5 cube) and the measured band closed by 1 (below), the decoded bunny is genus 0 on the full rig
+  // (Euler 0 with 1) and at 0.4 scale with both (docs/fusion.md "Decoded views"). The default is 0 since the
+  // genus-0 pass (genus_zero) came: it caps what the closing closed at less cost to the fill's accuracy (decoded
+  // bunny, full rig: observed accuracy 0.091 mm without the closing, 0.106 mm with 2).
+  int fill_closing_voxels = 0;
   // The measured band is closed too, by this many voxels (computed from the same solid): a voxel WITH TSDF
   // weight outside the solid but inside this closing is set just inside (-1e-3), so the surface moves there by
   // less than a voxel. Decoded views leave gaps in the solid a voxel or two wide along the measured surface (each
@@ -70,6 +74,29 @@ struct TsdfOptions {
   // voxel of its column at the band's top is solid: the object's cross-section there continues straight down to
   // the plate it stands on. 0 = off (no plate at the box's bottom).
   double support_band_mm = 0;
+  // Volumetric diffusion of the hole filling (Davis, Marschner, Garr, Levoy 2002, "Filling holes in complex
+  // surfaces using volumetric diffusion"), after the closing: within diffusion_band_voxels of a measured voxel,
+  // the voxels without TSDF weight take the mean of their six neighbours, over diffusion_iterations sweeps of
+  // red-black successive over-relaxation (factor diffusion_relaxation; fewer when no voxel changes by more than
+  // 1e-5 in a sweep), so the fill continues the measured band's signed distance instead of lying on the
+  // boundary of the seen-through space. Measured voxels are fixed; voxels at F > 0 (seen through, outside the
+  // carve, or left empty by the support band) stay positive and the closing's solid stays negative, so only
+  // unseen voxels inside the carve can change sign (the mesh stays inside the carve). 0 iterations = off (the
+  // fill is the -1 / +1 boundary). On the decoded bunny the sweeps converge in about 55 (1-3 s at 0.4 scale),
+  // and a band of 8 voxels measured best of 4, 6, 8, 10 and 16 (docs/fusion.md "Volumetric diffusion of the
+  // fill").
+  int diffusion_iterations = 100;
+  int diffusion_band_voxels = 8;
+  // The diffusion keeps the fill's topology (its genus): an unseen voxel it takes outside moves there only when
+  // the move is simple (IsSimpleSample below), the farthest outside first; the others stay just inside.
+  bool diffusion_keeps_topology = true;
+  double diffusion_relaxation = 1.8;  // in (0, 2); 1 = Gauss-Seidel
+  // The surface is made a sphere (genus 0, one component), after the closing and the diffusion: only the largest
+  // connected part of the solid is kept, and the outside is grown from the box's border through voxels at F >= 0,
+  // the greatest F first, one simple voxel at a time (IsSimpleSample), so it cannot open a tunnel; what it cannot
+  // take (a cap across each handle, the cavities) is set just inside (-1e-3), a change of less than a voxel.
+  // For objects of genus 0 (the bunny). false = keep whatever topology the fill gives.
+  bool genus_zero = true;
   // Components of the mesh with fewer faces than this fraction of the largest are dropped (floaters).
   double min_component_fraction = 0.02;
   int threads = 0;  // 0 = all cores
@@ -98,10 +125,19 @@ struct TsdfStats {
   int64_t closed = 0;    // seen-through voxels made solid by the closing (fill_closing_voxels)
   int64_t closed_observed = 0;  // voxels with TSDF weight set just inside (fill_closing_observed_voxels)
   int64_t unsupported = 0;  // unseen voxels of the support band left empty (support_band_mm)
+  int64_t diffused = 0;           // voxels the diffusion updated (diffusion_iterations)
+  int64_t diffused_to_empty = 0;  // of them, unseen voxels inside the carve that ended outside (F > 0)
+  int64_t diffusion_kept_inside = 0;  // of those, voxels kept inside for the topology (diffusion_keeps_topology)
+  double diffusion_last_change = 0;  // the largest change of F in the last sweep
+  int diffusion_sweeps = 0;          // sweeps run (they end early when no voxel changes by 1e-5)
+  int64_t genus_zero_dropped = 0;      // solid voxels of parts other than the largest, set outside (genus_zero)
+  int64_t genus_zero_kept_inside = 0;  // voxels at F >= 0 set just inside: the caps of handles and the cavities
   int components_kept = 0;
   int components_dropped = 0;
   double integrate_seconds = 0;
-  double extract_seconds = 0;
+  double extract_seconds = 0;  // includes diffusion_seconds
+  double diffusion_seconds = 0;
+  double genus_zero_seconds = 0;  // included in extract_seconds too
   double memory_mb = 0;  // of the volume's arrays
 };
 
@@ -123,6 +159,12 @@ TriangleMesh ExtractZeroLevel(const std::vector<float>& values, int nx, int ny, 
                               const Eigen::Vector3d& origin, double voxel_mm,
                               const std::vector<uint8_t>* measured = nullptr,
                               std::vector<uint8_t>* vertex_measured = nullptr);
+
+// True when a grid sample of ExtractZeroLevel's triangulation can change sides (inside: value < 0) without changing
+// the topology of the inside or of the outside (a simple point): bit n of `inside_neighbours` (< 2^14) says
+// whether its neighbour at offset n is inside, the offsets being (1,0,0), (0,1,0), (1,1,0), (0,0,1), (1,0,1),
+// (0,1,1), (1,1,1) and then their negatives in the same order (the triangulation's 14 neighbours of a sample).
+bool IsSimpleSample(uint32_t inside_neighbours);
 
 // Keeps the connected components (faces sharing vertices) with at least `min_fraction` of the largest one's
 // faces; returns how many were dropped. Unused vertices are removed (and their entries of `vertex_flags`, when

@@ -6,6 +6,7 @@
 #include <cstdio>
 #include <filesystem>
 #include <limits>
+#include <random>
 #include <sstream>
 
 #include "capture/session.h"
@@ -104,6 +105,8 @@ std::string FuseScanOptions::Check() const {
   STRIA_CHECK_OPTION_GT(box_height_mm, 0.0);
   STRIA_CHECK_OPTION_GE(plate_clearance_mm, 0.0);
   STRIA_CHECK_OPTION_GE(support_band_mm, 0.0);
+  STRIA_CHECK_OPTION_GE(perturb_deg, 0.0);
+  STRIA_CHECK_OPTION_GE(perturb_mm, 0.0);
   violation = error_map.Check();
   if (!violation.empty()) return violation;
   return evaluation.Check();
@@ -153,6 +156,23 @@ FuseScanSummary FuseScan(const std::string& path, const std::string& out_folder,
   LogHeading("fuse: views of " + scan.session_folder);
   std::vector<FuseView> views;
   std::vector<CarveView> carve_views;
+  // The poses fusion starts from: the session's, or with perturb_deg / perturb_mm those of a turntable whose axis
+  // is turned by perturb_deg about a random direction across it and moved perturb_mm across it, with every view's
+  // angle but the first off by +-perturb_deg (random signs).
+  TurntableAxis start_axis = scan.axis;
+  std::vector<double> angle_error_deg(scan.views.size(), 0.0);
+  const bool perturbed = options.perturb_deg > 0 || options.perturb_mm > 0;
+  if (perturbed) {
+    std::mt19937_64 rng(options.perturb_seed);
+    std::normal_distribution<double> normal(0.0, 1.0);
+    const Eigen::Vector3d u = scan.axis.direction.normalized();
+    auto across = [&] { return Eigen::Vector3d(normal(rng), normal(rng), normal(rng)).cross(u).normalized(); };
+    start_axis.direction = AxisAngle(across(), options.perturb_deg * 3.14159265358979323846 / 180) * u;
+    start_axis.point_mm = scan.axis.point_mm + options.perturb_mm * across();
+    for (size_t i = 1; i < angle_error_deg.size(); ++i) {
+      angle_error_deg[i] = normal(rng) > 0 ? options.perturb_deg : -options.perturb_deg;
+    }
+  }
   for (const TurntableView& turntable_view : scan.views) {
     const int k = turntable_view.view;
     const fs::path view_folder = turntable_view.folder;
@@ -161,6 +181,10 @@ FuseScanSummary FuseScan(const std::string& path, const std::string& out_folder,
     view.name = "view " + std::to_string(k) + " (" + view_folder.string() + ")";
     view.has_pose = true;
     view.camera_from_turntable = turntable_view.camera_from_turntable;
+    if (perturbed) {
+      view.camera_from_turntable =
+          CameraFromTurntable(start_axis, turntable_view.turntable_deg + angle_error_deg[views.size()]);
+    }
     const float nan = std::numeric_limits<float>::quiet_NaN();
     view.points = cv::Mat(depth.size(), CV_32FC3, cv::Scalar(nan, nan, nan));
     for (int y = 0; y < depth.rows; ++y) {
@@ -198,18 +222,22 @@ FuseScanSummary FuseScan(const std::string& path, const std::string& out_folder,
   fuse.box_min = box_min;
   fuse.box_max = box_max;
   if (manifest.turntable.has_plate) fuse.tsdf.support_band_mm = options.support_band_mm;
+  // The carve is made from the poses the registration settled on (the same as the TSDF's), after it.
   CarveOctree octree;
-  CarveContains contains;
+  CarveFromPoses carve_from_poses;
   if (options.use_carve && !options.skip_carve) {
-    LogHeading("fuse: carve");
-    CarveOptions carve = options.carve;
-    carve.box_min_mm = Eigen::Vector3d(box_min.x(), box_min.y(), bottom);
-    carve.box_max_mm = box_max;
-    octree = CarveWithOctree(rig, carve_views, carve, &summary.carve_stats);
-    summary.carved = true;
-    contains = [&octree](const Eigen::Vector3d& point) { return octree.StateAt(point) == VoxelState::kUnknown; };
+    carve_from_poses = [&](const std::vector<Rigid3d>& camera_from_turntable) -> CarveContains {
+      LogHeading("fuse: carve");
+      for (size_t i = 0; i < carve_views.size(); ++i) carve_views[i].camera_from_turntable = camera_from_turntable[i];
+      CarveOptions carve = options.carve;
+      carve.box_min_mm = Eigen::Vector3d(box_min.x(), box_min.y(), bottom);
+      carve.box_max_mm = box_max;
+      octree = CarveWithOctree(rig, carve_views, carve, &summary.carve_stats);
+      summary.carved = true;
+      return [&octree](const Eigen::Vector3d& point) { return octree.StateAt(point) == VoxelState::kUnknown; };
+    };
   }
-  summary.fuse = Fuse(rig.camera, views, fuse, contains);
+  summary.fuse = Fuse(rig.camera, views, fuse, {}, carve_from_poses);
   MakeDirectories(out_folder);
   WriteFuseOutputs(out_folder, summary.fuse);
 
@@ -222,7 +250,8 @@ FuseScanSummary FuseScan(const std::string& path, const std::string& out_folder,
       const fs::path folder = session_folder / manifest.ground_truth / ("view_" + std::to_string(summary.views[i]));
       if (!fs::is_directory(folder)) continue;
       const GroundTruth view_truth = ReadGroundTruth(folder.string());
-      truth_views.push_back({views[i].camera_from_turntable, view_truth.depth, view_truth.label});
+      // The session's poses (not perturbed ones): what the truth's depth maps were seen from.
+      truth_views.push_back({scan.views[i].camera_from_turntable, view_truth.depth, view_truth.label});
     }
     const std::vector<uint8_t> observed =
         ObservedSamples(TruthSamples(truth, options.evaluation), rig.camera, truth_views);

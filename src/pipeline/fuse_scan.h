@@ -4,6 +4,7 @@
 // model's accuracy, completeness and F-score against ground_truth/object.ply.
 #pragma once
 
+#include <cstdint>
 #include <string>
 #include <vector>
 
@@ -38,6 +39,13 @@ struct FuseScanOptions {
   CarveOptions carve;               // its box is set to the working box
   std::string reconstruction;       // folder of view_<k>/depth.tiff; empty: <session>/reconstruction
   ReconstructOptions reconstruct;   // for views reconstructed here
+  // The registration's check on a session whose poses are right (a simulated one): fusion starts from a
+  // turntable axis turned by perturb_deg (degrees) about a random direction across it and moved perturb_mm (mm)
+  // across it, every view's angle but the first off by +-perturb_deg (random signs, from perturb_seed), as from a
+  // poorly calibrated turntable; the evaluation's observed split keeps the session's poses. 0 and 0 = off.
+  double perturb_deg = 0;
+  double perturb_mm = 0;
+  uint64_t perturb_seed = 1;
   bool evaluate = true;             // against ground_truth/object.ply when the session has it
   ModelEvaluationOptions evaluation;
   // With truth: error.ply (the mesh coloured by each vertex's distance to the truth) and error_view<k>.png,

@@ -50,6 +50,9 @@ class FuseScanTest : public testing::Test {
     options.fuse.skip_registration = true;  // known poses: registration has its own tests (src/fuse)
     // The error pictures have their own test (carve/error_map_test); under the sanitizers they are not drawn here.
     options.error_pictures = !kSanitizedBuild;
+    // Under the sanitizers the model and the truth are sampled every 0.4 mm instead of 0.2 mm (a quarter of the
+    // nearest-triangle queries, which dominate there); the means and shares asserted below do not depend on it.
+    if (kSanitizedBuild) options.evaluation.sample_spacing_mm = 0.4;
     return options;
   }
   static std::string* folder_;
@@ -57,11 +60,11 @@ class FuseScanTest : public testing::Test {
 
 std::string* FuseScanTest::folder_ = nullptr;
 
-// Measured (Release, docs/fusion.md "Decoded views"): Euler characteristic 2 (genus 0); -12 without the closing
-// of the measured band (TsdfOptions::fill_closing_observed_voxels), -18 before zero-weight pixels carved up to
-// their depth (free_space_margin_mm) with a closing by 1, -1318 without the support band (a slab over the whole
-// plate). Observed parts: accuracy 0.30 mm, completeness 0.18 mm, F@0.25 0.80; the measured surface alone
-// 0.066 mm, the hole filling 1.14 mm.
+// Measured (Release, docs/fusion.md "Volumetric diffusion of the fill"), with the defaults (fill diffusion, the
+// genus-0 pass, no closing): Euler characteristic 2 (genus 0); observed parts: accuracy 0.136 mm, completeness
+// 0.117 mm, F@0.25 0.899, unobserved completeness 1.78 mm; the measured surface alone 0.063 mm, the hole filling
+// 0.88 mm. Before the diffusion (closing by 2 and the measured band by 1, no genus-0 pass): 0.296 / 0.184 mm,
+// F 0.802, fill 1.14 mm. Earlier: -1318 without the support band (a slab over the whole plate).
 TEST_F(FuseScanTest, DecodedBunnyIsOneClosedSurfaceWithoutThePlateSlab) {
   const FuseScanSummary summary = FuseScan(*folder_ + "/session", *folder_ + "/model", Options());
   std::printf("%s\n", summary.BriefReport().c_str());
@@ -79,21 +82,26 @@ TEST_F(FuseScanTest, DecodedBunnyIsOneClosedSurfaceWithoutThePlateSlab) {
               m.completeness_unobserved.mean_mm);
   std::printf("measured surface: accuracy %.4f mm; hole filling %.3f mm\n", summary.accuracy_measured.mean_mm,
               summary.accuracy_fill.mean_mm);
-  EXPECT_LT(m.accuracy_observed.mean_mm, 0.4);  // with the slab: 6.3 mm
-  EXPECT_LT(m.completeness_observed.mean_mm, 0.25);
-  EXPECT_GT(m.fscore_observed, 0.75);
+  EXPECT_GT(summary.fuse.tsdf.diffused_to_empty, 0);  // the diffusion moved the fill
+  EXPECT_LT(m.accuracy_observed.mean_mm, 0.16);  // with the slab: 6.3 mm; before the diffusion 0.296 mm
+  EXPECT_LT(m.completeness_observed.mean_mm, 0.135);  // before the diffusion 0.184 mm
+  EXPECT_GT(m.fscore_observed, 0.88);                 // before the diffusion 0.802
+  EXPECT_LT(m.completeness_unobserved.mean_mm, 1.9);  // the fill stays near the carve where nothing was seen
   EXPECT_LT(summary.accuracy_measured.mean_mm, 0.1);  // the accuracy, on the measured surface
   EXPECT_GT(summary.accuracy_fill.count, 0);
-  EXPECT_LT(summary.accuracy_fill.mean_mm, 2.0);
+  EXPECT_LT(summary.accuracy_fill.mean_mm, 0.95);  // before the diffusion 1.14 mm
+  // The genus-0 pass caps a few handles: a small change (measured 480 voxels of 8 M).
+  EXPECT_LT(summary.fuse.tsdf.genus_zero_kept_inside, 5000);
 
-  // The closing of the measured band removes the last tunnels: without it the same scan has handles. Under the
-  // sanitizers this second fusion (the same code with one option changed) is left out for CI's time budget.
+  // Without the genus-0 pass the same scan has handles (tubes of seen-through voxels through unseen space, gaps
+  // along the measured surface). Under the sanitizers this second fusion (the same code with one option changed)
+  // is left out for CI's time budget.
   if (kSanitizedBuild) return;
   FuseScanOptions open = Options();
   open.evaluate = false;
-  open.fuse.tsdf.fill_closing_observed_voxels = 0;
-  const FuseScanSummary unclosed = FuseScan(*folder_ + "/session", *folder_ + "/model_unclosed", open);
-  std::printf("without the measured band's closing: Euler characteristic %lld\n",
+  open.fuse.tsdf.genus_zero = false;
+  const FuseScanSummary unclosed = FuseScan(*folder_ + "/session", *folder_ + "/model_handles", open);
+  std::printf("without the genus-0 pass: Euler characteristic %lld\n",
               static_cast<long long>(unclosed.fuse.topology.euler_characteristic));
   EXPECT_TRUE(unclosed.fuse.topology.watertight_manifold());
   EXPECT_GT(topology.euler_characteristic, unclosed.fuse.topology.euler_characteristic);
