@@ -64,8 +64,11 @@ inline CalibrationData ObserveWithNoise(const SyntheticBoards& s, double noise_p
     ViewObservation view;
     view.view = static_cast<int>(v);
     for (size_t k = 0; k < s.truth.poses[v].camera_corners.size(); ++k) {
-      view.camera.push_back(s.truth.poses[v].camera_corners[k] + Eigen::Vector2d(noise(rng), noise(rng)));
-      view.projector.push_back(s.truth.poses[v].projector_corners[k] + Eigen::Vector2d(noise(rng), noise(rng)));
+      // Draws sequenced, y first (the order GCC gave the unsequenced arguments these were measured with).
+      const double camera_y = noise(rng), camera_x = noise(rng);
+      view.camera.push_back(s.truth.poses[v].camera_corners[k] + Eigen::Vector2d(camera_x, camera_y));
+      const double projector_y = noise(rng), projector_x = noise(rng);
+      view.projector.push_back(s.truth.poses[v].projector_corners[k] + Eigen::Vector2d(projector_x, projector_y));
       view.projector_valid.push_back(true);
     }
     std::uniform_real_distribution<double> along_x(0, (s.truth.cols - 1) * s.truth.square_mm);
@@ -73,8 +76,10 @@ inline CalibrationData ObserveWithNoise(const SyntheticBoards& s, double noise_p
     std::normal_distribution<double> dense_noise(0.0, dense_per_view > 0 ? dense_noise_px : 1.0);
     const Rigid3d& camera_from_board = s.truth.poses[v].camera_from_board;
     for (int i = 0; i < dense_per_view; ++i) {
-      const Eigen::Vector3d in_camera = camera_from_board * Eigen::Vector3d(along_x(rng), along_y(rng), 0);
-      const Eigen::Vector2d dense_error(dense_noise(rng), dense_noise(rng));
+      const double board_y = along_y(rng), board_x = along_x(rng);  // sequenced, in GCC's order as above
+      const Eigen::Vector3d in_camera = camera_from_board * Eigen::Vector3d(board_x, board_y, 0);
+      const double error_y = dense_noise(rng), error_x = dense_noise(rng);
+      const Eigen::Vector2d dense_error(error_x, error_y);
       Eigen::Vector2d camera, projector;
       if (!rig.camera.Project(in_camera, &camera) || !rig.projector.Project(rig.projector_from_camera * in_camera, &projector)) {
         continue;

@@ -30,7 +30,10 @@ TEST(Calibrate, GrossOutliersAndABadViewAreRejectedAndReported) {
     if (v == 2) view.camera[10] += Eigen::Vector2d(8, -6);    // gross errors
     if (v == 5) view.projector[30] += Eigen::Vector2d(-9, 4);
     if (v == 7) {
-      for (Eigen::Vector2d& p : view.projector) p += Eigen::Vector2d(wide(rng), wide(rng));  // a bad view
+      for (Eigen::Vector2d& p : view.projector) {  // a bad view; the draws sequenced, y first as GCC drew them
+        const double y = wide(rng), x = wide(rng);
+        p += Eigen::Vector2d(x, y);
+      }
     }
     data.AddView(view);
   }

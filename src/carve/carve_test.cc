@@ -111,7 +111,9 @@ std::vector<Eigen::Vector3d> SphereSamples(double radius, int n) {
   std::normal_distribution<double> normal;
   std::vector<Eigen::Vector3d> samples;
   for (int i = 0; i < n; ++i) {
-    samples.push_back(radius * Eigen::Vector3d(normal(rng), normal(rng), normal(rng)).normalized());
+    // Draws sequenced, last coordinate first (the order GCC gave the unsequenced arguments, as measured).
+    const double z = normal(rng), y = normal(rng), x = normal(rng);
+    samples.push_back(radius * Eigen::Vector3d(x, y, z).normalized());
   }
   return samples;
 }

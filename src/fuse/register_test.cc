@@ -111,11 +111,15 @@ TEST(RegisterTurntable, RecoversAPerturbedAxisAndAnglesAtLeastAsWellAsIcp) {
   std::mt19937_64& rng = TestRng();
   std::normal_distribution<double> normal(0.0, 1.0);
   const Eigen::Vector3d u = data.axis.direction.normalized();
-  const Eigen::Vector3d across =
-      (Eigen::Vector3d(normal(rng), normal(rng), normal(rng)).cross(u)).normalized();  // perpendicular to u
+  // Draws sequenced, last coordinate first (the order GCC gave the unsequenced arguments these were measured with).
+  const auto draw = [&] {
+    const double z = normal(rng), y = normal(rng), x = normal(rng);
+    return Eigen::Vector3d(x, y, z);
+  };
+  const Eigen::Vector3d across = draw().cross(u).normalized();  // perpendicular to u
   TurntableAxis perturbed;
   perturbed.direction = AxisAngle(across, kPi / 180) * u;
-  const Eigen::Vector3d shift = (Eigen::Vector3d(normal(rng), normal(rng), normal(rng)).cross(u)).normalized();
+  const Eigen::Vector3d shift = draw().cross(u).normalized();
   perturbed.point_mm = data.axis.point_mm + shift;
   std::vector<Rigid3d> initial;
   for (size_t k = 0; k < data.truth.size(); ++k) {

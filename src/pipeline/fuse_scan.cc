@@ -166,7 +166,12 @@ FuseScanSummary FuseScan(const std::string& path, const std::string& out_folder,
     std::mt19937_64 rng(options.perturb_seed);
     std::normal_distribution<double> normal(0.0, 1.0);
     const Eigen::Vector3d u = scan.axis.direction.normalized();
-    auto across = [&] { return Eigen::Vector3d(normal(rng), normal(rng), normal(rng)).cross(u).normalized(); };
+    auto across = [&] {  // the draws sequenced, z first as GCC drew them (argument order is unspecified)
+      const double z = normal(rng);
+      const double y = normal(rng);
+      const double x = normal(rng);
+      return Eigen::Vector3d(x, y, z).cross(u).normalized();
+    };
     start_axis.direction = AxisAngle(across(), options.perturb_deg * 3.14159265358979323846 / 180) * u;
     start_axis.point_mm = scan.axis.point_mm + options.perturb_mm * across();
     for (size_t i = 1; i < angle_error_deg.size(); ++i) {

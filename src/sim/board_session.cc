@@ -135,8 +135,12 @@ BoardTruth RandomBoardPoses(const RigCalibration& rig, const SimSceneOptions& sc
       // a little beyond).
       const double fraction = partial ? 1.3 : options.centre_fraction;
       const double low = (1 - fraction) / 2;
-      const Eigen::Vector2d pixel((low + fraction * unit(rng)) * rig.camera.width,
-                                  (low + fraction * unit(rng)) * rig.camera.height);
+      // The two draws sequenced (a call's arguments are evaluated in an unspecified order, which GCC and Clang
+      // choose differently), the row's first as GCC's builds drew them, so that a seed gives the poses measured.
+      const double row_draw = unit(rng);
+      const double column_draw = unit(rng);
+      const Eigen::Vector2d pixel((low + fraction * column_draw) * rig.camera.width,
+                                  (low + fraction * row_draw) * rig.camera.height);
       Eigen::Vector3d ray;
       if (!rig.camera.Unproject(pixel, &ray)) continue;
       const Eigen::Vector3d centre = ray.normalized() * distance;
