@@ -6,6 +6,7 @@ function(stria_add_benchmark NAME)
   add_executable(${NAME} ${NAME}.cc)
   target_link_libraries(${NAME} PRIVATE ${ARGN} benchmark::benchmark)
   stria_target_defaults(${NAME})
+  stria_test_code_defaults(${NAME})
   # A smoke run in the test suite keeps every benchmark working; it measures nothing worth reading.
   if(STRIA_BUILD_TESTS)
     add_test(NAME bench/${NAME} COMMAND ${NAME} --benchmark_min_time=0.01)

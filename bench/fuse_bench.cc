@@ -49,7 +49,7 @@
 namespace stria {
 namespace {
 
-#if defined(__SANITIZE_ADDRESS__)
+#if defined(STRIA_SANITIZED_BUILD)
 constexpr double kDefaultRigScale = 0.15;
 constexpr double kDefaultVoxelMm = 1.0;
 #else

@@ -11,6 +11,11 @@
 
 set(STRIA_WARNING_FLAGS -Wall -Wextra -Wpedantic -Wshadow -Wnon-virtual-dtor -Wcast-align
     -Woverloaded-virtual -Wnull-dereference -Wdouble-promotion -Wformat=2 -Wimplicit-fallthrough)
+if(CMAKE_CXX_COMPILER_ID STREQUAL "Clang")
+  # Clang's -Wdouble-promotion also flags every exact float -> double initialisation and argument (double d = f;);
+  # GCC's, in the Release pass, keeps the check's purpose: float arithmetic silently done in double.
+  list(APPEND STRIA_WARNING_FLAGS -Wno-double-promotion)
+endif()
 if(STRIA_WERROR)
   list(APPEND STRIA_WARNING_FLAGS -Werror)
 endif()
@@ -30,6 +35,14 @@ function(stria_target_defaults target)
     # allocated on one side is freed on the other: ASan's "bad-free" inside ceres::Covariance, seen in
     # calib/calibrate_test. malloc, ASan's included, aligns to 16 bytes on x86-64, so Eigen may use it as is.
     target_compile_definitions(${target} PRIVATE EIGEN_MALLOC_ALREADY_ALIGNED=1)
+  endif()
+endfunction()
+
+# Test code asks whether it runs under the sanitizers (util/test_util.h kSanitizedBuild, which may shrink a test
+# there) through STRIA_SANITIZED_BUILD: GCC defines __SANITIZE_ADDRESS__, Clang does not.
+function(stria_test_code_defaults target)
+  if(STRIA_SANITIZE)
+    target_compile_definitions(${target} PRIVATE STRIA_SANITIZED_BUILD=1)
   endif()
 endfunction()
 
@@ -53,6 +66,7 @@ function(stria_add_test)
   add_executable(${target} ${ARG_SRCS})
   target_link_libraries(${target} PRIVATE ${ARG_LINK_LIBS} stria_test_main GTest::gtest GTest::gmock)
   stria_target_defaults(${target})
+  stria_test_code_defaults(${target})
   if(STRIA_SANITIZE)
     # The sanitizer runtime's leak checker sometimes crashes at exit after every check passed
     # (tools/run-sanitized-test says when it reruns, and why).

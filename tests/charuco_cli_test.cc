@@ -17,7 +17,7 @@
 namespace stria {
 namespace {
 
-#ifdef __SANITIZE_ADDRESS__
+#ifdef STRIA_SANITIZED_BUILD
 constexpr int kPoses = 6;  // ASan: fewer poses, the same asserts
 #else
 constexpr int kPoses = 8;

@@ -18,7 +18,7 @@ namespace stria {
 namespace {
 
 constexpr double kScale = 0.5;  // a 640x512 camera and a 512x384 projector keep the test fast
-#ifdef __SANITIZE_ADDRESS__
+#ifdef STRIA_SANITIZED_BUILD
 constexpr int kPoses = 10;  // ASan: fewer poses, the same asserts
 constexpr int kPartialPoses = 3;
 #else

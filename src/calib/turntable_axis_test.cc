@@ -51,9 +51,12 @@ std::vector<TurntableViewFit> PosesOnAxis(const TurntableAxis& axis, const Rigid
     view.used = true;
     view.recorded_deg = angles[k];
     Rigid3d pose = CameraFromTurntable(axis, angles[k]) * turntable_from_board;
-    const Eigen::Vector3d tilt(normal(rng), normal(rng), normal(rng));
+    // Draws sequenced, last coordinate first (the order GCC gave the unsequenced arguments these were measured with).
+    const double tz = normal(rng), ty = normal(rng), tx = normal(rng);
+    const Eigen::Vector3d tilt(tx, ty, tz);
     pose.rotation = AxisAngle(tilt.normalized(), noise_deg * kPi / 180 * tilt.norm() / std::sqrt(3.0)) * pose.rotation;
-    pose.translation += noise_mm / std::sqrt(3.0) * Eigen::Vector3d(normal(rng), normal(rng), normal(rng));
+    const double sz = normal(rng), sy = normal(rng), sx = normal(rng);
+    pose.translation += noise_mm / std::sqrt(3.0) * Eigen::Vector3d(sx, sy, sz);
     view.camera_from_board = pose;
     views.push_back(view);
   }
@@ -133,7 +136,7 @@ TEST(CalibrateTurntableAxis, SimulatedBoardGivesTheTrueAxis) {
   code.inverses = false;
   code.lowest_bit = GrayBitsFor(code.projector_width) - 1;
   TurntableBoardSimOptions board_views;
-#ifdef __SANITIZE_ADDRESS__
+#ifdef STRIA_SANITIZED_BUILD
   board_views.views = 5;
   board_views.step_deg = 30;
 #endif

@@ -27,7 +27,7 @@
 
 extern char** environ;
 
-#ifdef __SANITIZE_ADDRESS__
+#ifdef STRIA_SANITIZED_BUILD
 #include <dlfcn.h>
 // Mesa's GLX and its software rasteriser keep a few allocations past glfwTerminate; they are not Stria's leaks.
 // Mesa unloads the DRI driver, after which LeakSanitizer cannot name the module of those stacks: keep the

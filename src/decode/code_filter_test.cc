@@ -67,7 +67,7 @@ TEST(CodeFilterTest, JudgesEachAxisAndSkipsInvalidNeighbours) {
   // Rows code v; a pixel next to an undecoded hole agrees with its remaining side.
   CodeMap codes = MakeMap(8, 8, [](int, int y) { return static_cast<float>(2.0 * y); });
   codes.v = codes.u.clone();
-  codes.u.setTo(1.0f);  // constant u: never a reason to remove
+  codes.u.setTo(1.0);  // constant u: never a reason to remove
   codes.label.at<uint8_t>(3, 4) = static_cast<uint8_t>(CodeLabel::kLowContrast);
   codes.u.at<float>(3, 4) = kNaN;
   codes.v.at<float>(3, 4) = kNaN;

@@ -937,7 +937,7 @@ ColourStripeDecodeResult DecodeColourStripes(const ColourStripeOptions& pattern,
   codes.projector_width = pattern.projector_width;
   codes.projector_height = pattern.projector_height;
   codes.u.create(height, width, CV_32FC1);
-  codes.u.setTo(std::numeric_limits<float>::quiet_NaN());
+  codes.u.setTo(std::numeric_limits<double>::quiet_NaN());
   codes.confidence = cv::Mat::zeros(height, width, CV_32FC1);
   codes.label.create(height, width, CV_8UC1);
   codes.label.setTo(static_cast<int>(CodeLabel::kLowContrast));

@@ -73,7 +73,7 @@ double Coverage(const SimRig& rig, const ColourStripeOptions& pattern, const Col
                                       std::vector<char>(static_cast<size_t>(layout.NumBoundaries()), 0));
   for (int y = 0; y < u.rows; ++y) {
     for (int x = 2; x + 3 < u.cols; ++x) {
-      const double a = u.at<float>(y, x), b = u.at<float>(y, x + 1);
+      const double a = static_cast<double>(u.at<float>(y, x)), b = static_cast<double>(u.at<float>(y, x + 1));
       // Resolvable stripes only: at least 3 camera pixels a stripe.
       if (!(std::isfinite(a) && std::isfinite(b)) || std::abs(b - a) > layout.BoundaryPitch() / 3.0) continue;
       bool lit = true;
@@ -361,7 +361,8 @@ EdgeErrors EdgeErrorsAgainstTruth(const SimRig& rig, const ColourStripeOptions& 
     const int x0 = static_cast<int>(std::floor(edge.x)) - 1;
     double truth = std::nan("");
     for (int x = std::max(x0, 0); x <= x0 + 2 && x + 1 < u.cols; ++x) {
-      const double a = u.at<float>(edge.row, x), b = u.at<float>(edge.row, x + 1);
+      const double a = static_cast<double>(u.at<float>(edge.row, x));
+      const double b = static_cast<double>(u.at<float>(edge.row, x + 1));
       if (!lit.at<uint8_t>(edge.row, x) || !lit.at<uint8_t>(edge.row, x + 1)) continue;
       if (std::isfinite(a) && std::isfinite(b) && b != a && (a - edge_u) * (b - edge_u) <= 0) {
         truth = x + (edge_u - a) / (b - a);

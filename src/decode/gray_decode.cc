@@ -790,8 +790,9 @@ bool StripesCrossRows(const cv::Mat& packed, const cv::Mat& label) {
   return horizontal >= vertical;
 }
 
-// Eight lanes of GCC's generic vectors (each clone lowers them to its own registers); comparisons give lanes of
-// 0 or -1, and ?: selects lane by lane.
+// Eight lanes of generic vectors (GCC's and Clang's; each clone lowers them to its own registers); comparisons
+// give lanes of 0 or -1, and ?: selects lane by lane. __builtin_shufflevector (GCC 12, Clang) takes constant lane
+// indices into its two inputs side by side.
 constexpr int kLanes = 8;
 using LaneFloats = float __attribute__((vector_size(4 * kLanes)));
 using LaneInts = int32_t __attribute__((vector_size(4 * kLanes)));
@@ -813,14 +814,14 @@ STRIA_DECODE_INLINE void RunningMax(int* __restrict values, int n) {
   for (; i + kLanes <= n; i += kLanes) {
     LaneInts v;
     LoadLanes(values + i, &v);
-    LaneInts shifted = __builtin_shuffle(none, v, LaneInts{7, 8, 9, 10, 11, 12, 13, 14});
+    LaneInts shifted = __builtin_shufflevector(none, v, 7, 8, 9, 10, 11, 12, 13, 14);
     v = v > shifted ? v : shifted;
-    shifted = __builtin_shuffle(none, v, LaneInts{6, 7, 8, 9, 10, 11, 12, 13});
+    shifted = __builtin_shufflevector(none, v, 6, 7, 8, 9, 10, 11, 12, 13);
     v = v > shifted ? v : shifted;
-    shifted = __builtin_shuffle(none, v, LaneInts{4, 5, 6, 7, 8, 9, 10, 11});
+    shifted = __builtin_shufflevector(none, v, 4, 5, 6, 7, 8, 9, 10, 11);
     v = v > shifted ? v : shifted;
     v = v > carried ? v : carried;
-    carried = __builtin_shuffle(v, LaneInts{7, 7, 7, 7, 7, 7, 7, 7});
+    carried = __builtin_shufflevector(v, v, 7, 7, 7, 7, 7, 7, 7, 7);
     std::memcpy(values + i, &v, sizeof(v));
   }
   int last = carried[0];
@@ -838,14 +839,14 @@ STRIA_DECODE_INLINE void RunningMinFromRight(int* __restrict values, int n) {
   for (; i - kLanes >= 0; i -= kLanes) {
     LaneInts v;
     LoadLanes(values + i - kLanes, &v);
-    LaneInts shifted = __builtin_shuffle(v, none, LaneInts{1, 2, 3, 4, 5, 6, 7, 8});
+    LaneInts shifted = __builtin_shufflevector(v, none, 1, 2, 3, 4, 5, 6, 7, 8);
     v = v < shifted ? v : shifted;
-    shifted = __builtin_shuffle(v, none, LaneInts{2, 3, 4, 5, 6, 7, 8, 9});
+    shifted = __builtin_shufflevector(v, none, 2, 3, 4, 5, 6, 7, 8, 9);
     v = v < shifted ? v : shifted;
-    shifted = __builtin_shuffle(v, none, LaneInts{4, 5, 6, 7, 8, 9, 10, 11});
+    shifted = __builtin_shufflevector(v, none, 4, 5, 6, 7, 8, 9, 10, 11);
     v = v < shifted ? v : shifted;
     v = v < carried ? v : carried;
-    carried = __builtin_shuffle(v, LaneInts{0, 0, 0, 0, 0, 0, 0, 0});
+    carried = __builtin_shufflevector(v, v, 0, 0, 0, 0, 0, 0, 0, 0);
     std::memcpy(values + i - kLanes, &v, sizeof(v));
   }
   int next = carried[0];

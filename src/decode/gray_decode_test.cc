@@ -478,7 +478,7 @@ TEST(GrayDecodeTest, IntegerPassEqualsAPlainReferenceOnOddSizes) {
          c->columns_first = false;
        }},
   };
-#ifdef __SANITIZE_ADDRESS__
+#ifdef STRIA_SANITIZED_BUILD
   const std::vector<int> chosen = {0, 3, 4};  // the sanitizer pass: half the variants, every label still present
 #else
   const std::vector<int> chosen = {0, 1, 2, 3, 4, 5};

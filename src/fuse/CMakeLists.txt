@@ -18,6 +18,7 @@ set_source_files_properties(cloud_ops.cc PROPERTIES COMPILE_OPTIONS -Wno-array-b
 # Turntable scenes from the simulated rig, for the tests and the benchmark.
 if(STRIA_BUILD_TESTS OR STRIA_BUILD_BENCHMARKS)
   stria_add_library(fuse_testing SRCS fuse_test_scene.cc PUBLIC_LINK_LIBS stria_fuse stria_sim stria_geometry)
+  stria_test_code_defaults(stria_fuse_testing)
 endif()
 stria_add_test(MODULE fuse NAME fuse_test SRCS fuse_test.cc LINK_LIBS stria_fuse_testing stria_fuse SLOW)
 stria_add_test(MODULE fuse NAME register_test SRCS register_test.cc LINK_LIBS stria_fuse_testing stria_fuse)

@@ -32,7 +32,7 @@ const TurntableScene& Scene() {
 // Truth samples scored per model. Under the sanitizers (CI's time budget: docs/fusion.md) fewer samples and
 // vertices are scored (ScoreModel thins to 12 000 vertices there) and the refined-pose fusion, which only chains
 // RegisterViews and Fuse, is skipped; the asserts are the same.
-#if defined(__SANITIZE_ADDRESS__)
+#if defined(STRIA_SANITIZED_BUILD)
 constexpr bool kSanitized = true;
 constexpr int kTruthSamples = 15000;
 #else
@@ -137,7 +137,8 @@ TEST(VoxelDownsample, FineLeafOnLargeCloudStillThins) {
   std::set<std::tuple<int64_t, int64_t, int64_t>> cells;
   for (int n = 0; n < 20000; ++n) {
     // Pairs of points in the same cell, so thinning must halve the count.
-    const Eigen::Vector3f p(uniform(rng), uniform(rng), uniform(rng));
+    const float z = uniform(rng), y = uniform(rng), x = uniform(rng);  // sequenced (call arguments are not), GCC's order
+    const Eigen::Vector3f p(x, y, z);
     const Eigen::Vector3f base = ((p / static_cast<float>(leaf)).array().floor() + 0.25f).matrix() *
                                  static_cast<float>(leaf);
     for (float offset : {0.0f, 0.5f * static_cast<float>(leaf)}) {
@@ -353,7 +354,7 @@ TEST(Fuse, BadInputNamesTheView) {
             "drop the view");
   views[1].has_pose = true;
   views[1].points = views[1].points.clone();  // a cv::Mat copy shares the scene's pixels
-  views[1].points.setTo(cv::Scalar::all(std::numeric_limits<float>::quiet_NaN()));
+  views[1].points.setTo(cv::Scalar::all(std::numeric_limits<double>::quiet_NaN()));
   const std::string empty = InputErrorText([&] { Fuse(scene.rig.camera, views, SmallOptions()); });
   EXPECT_EQ(empty.rfind("view 1: no point survives filtering (0 decoded", 0), 0u) << empty;
   views.clear();

@@ -136,7 +136,7 @@ ModelScore ScoreModel(const TriangleMesh& model, const TurntableScene& scene, do
   // distance over 30 000 is steady to well below the tolerances, and the exact point-to-mesh search is costly).
   std::vector<Eigen::Vector3d> vertices, fill;
   std::vector<Eigen::Vector3d> on_observed;
-#if defined(__SANITIZE_ADDRESS__)
+#if defined(STRIA_SANITIZED_BUILD)
   constexpr size_t kMaxScoredVertices = 12000;  // the sanitizer pass's time budget (docs/fusion.md)
 #else
   constexpr size_t kMaxScoredVertices = 30000;

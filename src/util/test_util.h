@@ -40,7 +40,8 @@ std::string SourceDir();
 // True in an AddressSanitizer build (the second pass of tools/run-tests). There a test may use a smaller input
 // (fewer poses, views or trials, no supersampling) with the same asserts where they still hold: that pass checks
 // memory safety, and the Release pass runs every accuracy check at full size.
-#ifdef __SANITIZE_ADDRESS__
+// STRIA_SANITIZED_BUILD is defined by the build (STRIA_SANITIZE) for GCC and Clang alike.
+#ifdef STRIA_SANITIZED_BUILD
 inline constexpr bool kSanitizedBuild = true;
 #else
 inline constexpr bool kSanitizedBuild = false;

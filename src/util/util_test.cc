@@ -131,7 +131,7 @@ TEST(ImageIoTest, BadImagesGetClearErrors) {
 
 TEST(ImageIoTest, FloatTiffKeepsNaN) {
   const std::string path = MakeTestFolder() + "/depth.tiff";
-  cv::Mat depth(2, 2, CV_32FC1, cv::Scalar(512.25f));
+  cv::Mat depth(2, 2, CV_32FC1, cv::Scalar(512.25));
   depth.at<float>(0, 1) = std::numeric_limits<float>::quiet_NaN();
   WriteFloatTiff(path, depth);
   const cv::Mat back = ReadImage(path);
