@@ -181,6 +181,10 @@ std::string FuseResult::BriefReport() const {
   out << "genus 0: " << tsdf.genus_zero_dropped << " voxels of other solid parts dropped, "
       << tsdf.genus_zero_kept_inside << " outside voxels kept inside (caps of handles, cavities), "
       << Fixed(tsdf.genus_zero_seconds, 2) << " s\n";
+  if (tsdf.genus_zero_kept_inside > 0) {
+    out << "  (an object that really has a handle or a hole through it: fuse again with --genus-zero=false "
+           "--fill-closing 2)\n";
+  }
   out << "mesh: " << mesh.vertices.size() << " vertices, " << mesh.faces.size() << " faces, "
       << topology.components << " component(s), "
       << (topology.watertight_manifold() ? "watertight and manifold" : "NOT watertight/manifold") << " ("
