@@ -18,5 +18,9 @@ sim:
   latency_ms: 60             # the truth the sync policy does not know
   fps: 30
   timestamp_soe: true        # false: end-of-frame timestamps, as vivid gives
+  camera_gamma: 1.0          # the simulated camera's gamma; stria calibrate --measure-response finds it
+  turntable: false           # true: the scene (sphere, box, bunny; or the board) on a turntable that turns itself to
+                             # each view's angle (stria record --views 12); the object's axis is written to the session
+  turntable_axis: [0, -1, 0] # camera frame, through (0, 0, distance_mm); up in the image
   # faults: [{kind: enodev, sequence: 60}]   # unplug the camera at frame 60 (also eintr, eagain, error, eio, drop)
   # replug_after_ms: 1500      # after an unplug the camera comes back this long after it was closed (-1 = never)

@@ -6,6 +6,7 @@
 #include <string>
 
 #include "calib/calibrate_session.h"
+#include "pipeline/record.h"
 #include "wizard/pose_source.h"
 
 namespace stria {
@@ -21,11 +22,12 @@ struct CalibrateArgs {
   SessionCalibrationOptions options;  // loss, fixed parameters, minimum views, cross-validation, dense samples
   SimPoseSourceOptions sim;           // --rig sim (its board is filled from --board / --square)
   // The turntable-axis step after the calibration (src/wizard/turntable_step.h): offered with --turntable (--rig
-  // sim renders the board on the simulated turntable) or --turntable-session (a recorded board-on-turntable
-  // session to replay); the axis goes to turntable_out (default <out without .yaml>_turntable_axis.yaml) and,
+  // sim renders the board on the simulated turntable; a station records it, the operator turning the table) or
+  // --turntable-session (a recorded board-on-turntable session to replay); the axis goes to turntable_out (default <out without .yaml>_turntable_axis.yaml) and,
   // with --turntable-apply, into that scan session's session.yaml.
   bool turntable = false;
   std::string turntable_session, turntable_out, turntable_apply;
+  TurntableRecordOptions turntable_views{9, -60, 15};  // a station: the board's angles (pipeline/record.h)
 };
 
 // The wizard's terminal front end (tools/calibrate_wizard.cc).

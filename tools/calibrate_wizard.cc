@@ -60,28 +60,14 @@ void PrintMissing(const CalibrationWizard& wizard) {
   Print(text);
 }
 
-// Measures the response (a simulated station: its rig; other stations: not available yet) and the latency of the
-// station in `path`, and stores both in the file.
+// Measures the response (the grey ramp through the station's devices) and the latency of the station in `path`,
+// and stores both in the file.
 void MeasureResponseAndLatency(const std::string& path, double margin_ms) {
   const StationConfig station = ReadStationConfig(path);
   LogHeading("projector response and latency (" + path + ")");
-  ResponseCurve curve;
-  if (station.camera_kind == "sim") {
-    SimRigOptions options;
-    options.rig = ScaledSimCalibration(station.sim.scale);
-    options.scene.name = "plane";
-    options.scene.distance_mm = station.sim.distance_mm;
-    options.photometry.noise_sigma = station.sim.noise;
-    options.seed = station.sim.seed;
-    const SimRig rig(options);
-    int frame = 0;
-    curve = MeasureResponse([&](const cv::Mat& image) { return rig.Render(image, frame++); },
-                            options.rig.projector.width, options.rig.projector.height, ResponseOptions(), path);
-    std::printf("response: gamma %.4f (fit RMS %.4f of full scale, %d pixels, %zu levels)\n", curve.gamma,
-                curve.fit_rms, curve.pixels, curve.levels.size());
-  } else {
-    std::printf("response: not measured (the grey ramp needs the simulated station for now)\n");
-  }
+  const ResponseCurve curve = MeasureStationResponse(station, ResponseOptions());
+  std::printf("response: gamma %.4f (fit RMS %.4f of full scale, %d pixels, %zu levels)\n", curve.gamma,
+              curve.fit_rms, curve.pixels, curve.levels.size());
   const MeasureLatencySummary summary = MeasureStationLatency(station, LatencyOptions());
   const LatencyEstimate latency = EstimateLatency(summary.result.latencies_ms, margin_ms);
   std::printf("latency: median %.1f ms, p95 %.1f ms over %d trials; + margin %.1f ms -> sync.latency_ms %.0f\n",
@@ -91,25 +77,40 @@ void MeasureResponseAndLatency(const std::string& path, double margin_ms) {
 }
 
 // The turntable-axis step after the calibration (src/wizard/turntable_step.h): the board views replayed from
-// --turntable-session, or rendered on the simulated turntable (--rig sim); the axis written and applied.
+// --turntable-session, recorded at the station (--rig STATION), or rendered on the simulated turntable (--rig
+// sim); the axis written and applied.
 void RunTurntableAxisStep(const CalibrateArgs& args, const SimPoseSourceOptions& sim, const std::string& report,
                           const RigCalibration& calibration, bool interactive) {
-  const bool simulated = args.turntable_session.empty();
-  if (simulated && !args.rig.empty() && args.rig != "sim") {
-    ThrowInputError("stria calibrate --turntable", "recording the board on a station's turntable is not built yet",
-                    "Record the board views with stria record (one view per angle) and pass --turntable-session");
-  }
+  const bool at_station = args.turntable_session.empty() && !args.rig.empty() && args.rig != "sim";
+  const bool simulated = args.turntable_session.empty() && !at_station;
   if (simulated && !args.session.empty()) {
     ThrowInputError("stria calibrate --turntable", "the poses came from a recorded session, so there is no "
                     "simulated turntable to render the board on",
                     "Pass the recorded board-on-turntable session with --turntable-session");
   }
-  const std::string source =
-      simulated ? std::string("the board on the simulated turntable") : "board views from " + args.turntable_session;
+  const std::string source = simulated    ? std::string("the board on the simulated turntable")
+                             : at_station ? "the board on the turntable of " + args.rig
+                                          : "board views from " + args.turntable_session;
   Print("-- turntable axis: " + source + " --\n");
   TurntableStepOptions options;
   options.board = sim.board;
   options.session = args.turntable_session;
+  if (at_station) {
+    options.station = ReadStationConfig(args.rig);
+    options.station_views = args.turntable_views;
+    const bool table_turns_itself = options.station->camera_kind == "sim" && options.station->sim.turntable;
+    if (!table_turns_itself) {
+      Print("Fix the chessboard upright on the turntable, facing the camera, in view at every angle.\n");
+    }
+    // The operator turns the table and says when it stands; the simulated table turns itself.
+    options.turn = [table_turns_itself](int view, int views, double angle_deg) {
+      if (table_turns_itself) return true;
+      char prompt[128];
+      std::snprintf(prompt, sizeof prompt, "turn the turntable to %.1f deg (view %d of %d), then Enter (q: stop) > ",
+                    angle_deg, view + 1, views);
+      return Ask(prompt) != 'q';
+    };
+  }
   options.sim_scale = sim.scale;
   options.sim_noise_sigma = sim.noise_sigma;
   options.sim_seed = sim.seed;

@@ -126,7 +126,13 @@ int RunCalibrate(int argc, char** argv) {
   flags.AddBool("overwrite", &args.overwrite, "station: replace a session already in --record-out");
   flags.AddBool("turntable", &args.turntable,
                 "wizard: after the calibration, the turntable-axis step (--rig sim: the board on the simulated "
-                "turntable)");
+                "turntable; --rig STATION: the board recorded on the station's turntable, one view per angle, "
+                "you turning the table)");
+  flags.AddInt("turntable-views", &args.turntable_views.views, "wizard, a station's turntable step: board views");
+  flags.AddDouble("turntable-first-deg", &args.turntable_views.first_deg,
+                  "wizard, a station's turntable step: the angle of the first view, degrees");
+  flags.AddDouble("turntable-step-deg", &args.turntable_views.step_deg,
+                  "wizard, a station's turntable step: degrees between views");
   flags.AddString("turntable-session", &args.turntable_session,
                   "wizard: the turntable-axis step from this recorded session of a board on the turntable");
   flags.AddString("turntable-out", &args.turntable_out,

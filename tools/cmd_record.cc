@@ -1,5 +1,11 @@
+#include <cstdio>
+#include <iostream>
+#include <string>
+#include <vector>
+
 #include "commands.h"
 #include "flags.h"
+#include "capture/session.h"
 #include "pipeline/record.h"
 #include "util/logging.h"
 
@@ -20,11 +26,24 @@ int RunRecord(int argc, char** argv) {
                    "  stria record --rig station.yaml --out scans/part1 --reconnect-timeout 60\n"
                    "      (an unplugged camera replugged within a minute: the scan goes on)\n"
                    "  stria record --rig config/station.sim.yaml --pattern colour-stripes --out scans/oneshot\n"
-                   "      (one colour frame; needs a colour camera: YUYV, Bayer or MJPG)\n\n"
+                   "      (one colour frame; needs a colour camera: YUYV, Bayer or MJPG)\n"
+                   "  stria record --rig station.yaml --out scans/bunny --views 12\n"
+                   "      (a turntable scan: before each view you turn the table by 30 degrees and press Enter;\n"
+                   "       then stria calibrate-turntable --session BOARD ... --apply scans/bunny, and stria scan)\n"
+                   "  stria record --rig station.yaml --out scans/bunny --view 3 --turntable-deg 90\n"
+                   "      (one more view added to the session)\n\n"
                    "config/station.example.yaml documents the station file; docs/devices.md the devices and sync.");
   flags.AddString("rig", &rig, "station file (camera, projector, sync, patterns)");
   flags.AddString("out", &options.out, "session folder to write");
-  flags.AddInt("view", &options.view, "view (turntable position) to record");
+  flags.AddInt("view", &options.view, "view (turntable position) to record; a new view is added to the session");
+  flags.AddDouble("turntable-deg", &options.turntable_deg, "the turntable's angle of --view, degrees");
+  TurntableRecordOptions turntable;
+  turntable.views = 0;
+  flags.AddInt("views", &turntable.views,
+               "record a turntable scan of this many views (0: one view, --view); the operator turns the table "
+               "before each");
+  flags.AddDouble("first-deg", &turntable.first_deg, "--views: the angle of view 0, degrees");
+  flags.AddDouble("step-deg", &turntable.step_deg, "--views: degrees between views (default 360 / views)");
   flags.AddString("pattern", &pattern,
                   "pattern family: gray or colour-stripes (default: the station file's patterns.family)");
   flags.AddBool("resume", &options.resume, "add the missing frames to the partial session in --out");
@@ -39,6 +58,36 @@ int RunRecord(int argc, char** argv) {
   if (!pattern.empty() && pattern != station.patterns.family) {
     station.patterns.family = pattern;  // the station file's params belong to its own family
     station.patterns.params.clear();
+  }
+  if (turntable.views > 0) {
+    const bool simulated_table = station.camera_kind == "sim" && station.sim.turntable;
+    // The operator turns the table by hand and says when it stands (the simulated table turns itself).
+    const TurnTable turn = [&](int view, int views, double angle_deg) {
+      if (simulated_table) return true;
+      std::printf("turn the turntable to %.1f deg (view %d of %d) and press Enter (q: stop) > ", angle_deg, view + 1,
+                  views);
+      std::fflush(stdout);
+      std::string line;
+      if (!std::getline(std::cin, line)) return false;
+      return line.find_first_of("qQ") == std::string::npos;
+    };
+    const std::vector<RecordSummary> summaries = RecordTurntableScan(station, options, turntable, turn);
+    for (const RecordSummary& summary : summaries) STRIA_LOG(Info) << summary.BriefReport();
+    STRIA_LOG(Info) << summaries.size() << " views recorded into " << options.out;
+    const Session session = Session::Open(options.out);
+    if (static_cast<int>(session.Views().size()) < turntable.views) {
+      STRIA_LOG(Info) << "the session holds " << session.Views().size() << " of " << turntable.views
+                      << " views; go on with the same command and --resume";
+      return 0;
+    }
+    if (!session.manifest().turntable.known) {
+      STRIA_LOG(Info) << "next: the turntable axis (the board on the table, recorded the same way): stria "
+                         "calibrate-turntable --session BOARD --calibration rig.yaml --board 9x7 --square S --out "
+                         "axis.yaml --apply "
+                      << options.out;
+    }
+    STRIA_LOG(Info) << "then: stria scan --session " << options.out << " --out " << options.out << "/scan";
+    return 0;
   }
   const RecordSummary summary = RecordScan(station, options);
   STRIA_LOG(Info) << summary.BriefReport();

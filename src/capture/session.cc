@@ -539,6 +539,14 @@ SessionWriter::SessionWriter(const std::string& folder, Resume) : folder_(folder
   WriteManifest();
 }
 
+SessionWriter::SessionWriter(const std::string& folder, AddViews) : folder_(folder) {
+  manifest_ = Session::Open(folder_).manifest();
+  num_patterns_ = NumPatterns(manifest_.patterns);
+  manifest_.status = SessionStatus::kPartial;
+  manifest_.status_reason = kRecordingReason;
+  WriteManifest();
+}
+
 SessionWriter::~SessionWriter() {
   if (closed_) return;
   try {

@@ -98,6 +98,11 @@ class SessionWriter {
   // again. Throws InputError naming the folder when it holds no session or a complete one.
   struct Resume {};
   SessionWriter(const std::string& folder, Resume);
+  // Reopens the session in `folder`, complete or partial, to add the frames of further views (a turntable scan
+  // recorded view by view: `stria record --view K`); it is partial ("recording in progress") until Finish.
+  // Throws InputError naming the folder when it holds no session.
+  struct AddViews {};
+  SessionWriter(const std::string& folder, AddViews);
   ~SessionWriter();  // an unfinished session stays partial ("writer closed before Finish")
   SessionWriter(const SessionWriter&) = delete;
   SessionWriter& operator=(const SessionWriter&) = delete;

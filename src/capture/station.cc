@@ -2,6 +2,7 @@
 
 #include <algorithm>
 #include <set>
+#include <vector>
 
 #include <yaml-cpp/yaml.h>
 
@@ -195,6 +196,18 @@ StationConfig ParseStationConfig(const std::string& yaml_text, const std::string
   sim.Get("timestamp_soe", &s.timestamp_soe, "true or false");
   sim.Get("replug_after_ms", &s.replug_after_ms, "a number (ms; -1 = never)");
   sim.Get("seed", &s.seed, "an integer");
+  sim.Get("camera_gamma", &s.camera_gamma, "a number");
+  sim.Get("turntable", &s.turntable, "true or false");
+  if (const YAML::Node axis = sim.Node("turntable_axis")) {
+    std::vector<double> values;
+    sim.Get("turntable_axis", &values, "a list of 3 numbers");
+    if (values.size() != 3 || !(values[0] * values[0] + values[1] * values[1] + values[2] * values[2] > 0)) {
+      sim.Fail(axis, "sim.turntable_axis must be 3 numbers, not all zero (up in the image: [0, -1, 0])");
+    }
+    std::copy(values.begin(), values.end(), s.turntable_axis.begin());
+  } else {
+    sim.Child("turntable_axis");
+  }
   sim.Child("faults");
   if (const YAML::Node faults = sim.Node("faults")) {
     if (!faults.IsSequence()) sim.Fail(faults, "sim.faults is not a list");
@@ -226,6 +239,11 @@ StationConfig ParseStationConfig(const std::string& yaml_text, const std::string
     if (!(s.scale > 0 && s.scale <= 1)) sim.Fail(sim.Node("scale"), "sim.scale must be in (0, 1]");
     if (s.fps <= 0) sim.Fail(sim.Node("fps"), "sim.fps must be > 0");
     if (s.latency_ms < 0) sim.Fail(sim.Node("latency_ms"), "sim.latency_ms must be >= 0");
+    if (!(s.camera_gamma > 0)) sim.Fail(sim.Node("camera_gamma"), "sim.camera_gamma must be > 0");
+    if (s.turntable && (s.scene == "plane" || s.scene == "step" || s.scene == "vgroove")) {
+      sim.Fail(sim.Node("turntable"), "sim.turntable needs an object or the board on the table, not the '" +
+                                          s.scene + "' scene (use sphere, box, bunny or board)");
+    }
   } else {
     CheckOptions(config.camera, where, "camera");
   }

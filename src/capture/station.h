@@ -4,6 +4,7 @@
 // recording path runs in tests and on machines without devices.
 #pragma once
 
+#include <array>
 #include <string>
 #include <vector>
 
@@ -29,6 +30,12 @@ struct SimStationConfig {
   std::vector<FakeFault> faults;  // fault script of the simulated camera (kind: eintr|eagain|error|eio|enodev|drop)
   double replug_after_ms = -1;    // after an enodev fault the camera comes back this long after it was closed (-1 = never)
   uint64_t seed = 1;
+  double camera_gamma = 1.0;      // the simulated camera's gamma (output = linear^(1/gamma)); the grey ramp finds it
+  // A turntable under the scene, turned to each recorded view's angle (`stria record --views N`): an object scene
+  // (sphere, box, bunny) stands on its disc, the board scene stands upright 20 mm before the axis (for calibrating
+  // the axis). The axis runs through (0, 0, distance_mm) along turntable_axis (camera frame, not zero).
+  bool turntable = false;
+  std::array<double, 3> turntable_axis = {0, -1, 0};
 };
 
 struct StationConfig {

@@ -2,8 +2,10 @@
 
 #include <linux/videodev2.h>
 
+#include <algorithm>
 #include <chrono>
 #include <cmath>
+#include <filesystem>
 #include <map>
 #include <memory>
 #include <set>
@@ -19,6 +21,7 @@
 #include "pattern/gray_code.h"
 #include "sim/ground_truth.h"
 #include "sim/sim_rig.h"
+#include "sim/turntable.h"
 #include "util/error.h"
 #include "util/file_util.h"
 #include "util/logging.h"
@@ -82,20 +85,32 @@ struct StationDevices {
   std::unique_ptr<V4l2Camera> camera;
 };
 
-SimRigOptions SimOptions(const SimStationConfig& sim) {
+// The simulated station's rig with its turntable (if any) at `turntable_deg`.
+SimRigOptions SimOptions(const SimStationConfig& sim, double turntable_deg) {
   SimRigOptions options;
   options.rig = ScaledSimCalibration(sim.scale);
   options.scene.name = sim.scene;
   options.scene.distance_mm = sim.distance_mm;
   options.photometry.noise_sigma = sim.noise;
+  options.photometry.camera_gamma = sim.camera_gamma;
   options.seed = sim.seed;
+  if (sim.turntable) {
+    options.scene.turntable_point_mm = Eigen::Vector3d(0, 0, sim.distance_mm);
+    options.scene.turntable_axis = Eigen::Vector3d(sim.turntable_axis[0], sim.turntable_axis[1], sim.turntable_axis[2]);
+    if (sim.scene == "board") {
+      options.scene.camera_from_board = CameraFromTurntableBoard(options.scene, turntable_deg);
+    } else {
+      options.scene.turntable = true;
+      options.scene.turntable_deg = turntable_deg;
+    }
+  }
   return options;
 }
 
 // True when the station projects colour patterns (the camera must then deliver BGR frames).
 bool ColourPatterns(const StationConfig& station) { return station.patterns.family == kColourStripesFamily; }
 
-std::unique_ptr<StationDevices> OpenStation(const StationConfig& station) {
+std::unique_ptr<StationDevices> OpenStation(const StationConfig& station, double turntable_deg = 0) {
   auto devices = std::make_unique<StationDevices>();
   const bool colour = ColourPatterns(station);
   if (colour && station.projector_kind == "lightcrafter") {
@@ -112,7 +127,7 @@ std::unique_ptr<StationDevices> OpenStation(const StationConfig& station) {
     auto clock = std::make_unique<VirtualClock>();
     devices->virtual_clock = clock.get();
     devices->clock = std::move(clock);
-    devices->rig = std::make_unique<SimRig>(SimOptions(station.sim));
+    devices->rig = std::make_unique<SimRig>(SimOptions(station.sim, turntable_deg));
     const LensModel& camera = devices->rig->options().rig.camera;
     const LensModel& projector = devices->rig->options().rig.projector;
     FakeV4l2DeviceOptions fake;
@@ -209,6 +224,7 @@ PatternSequenceSpec StationPatterns(const StationConfig& station, const Projecto
 std::string RecordOptions::Check() const {
   STRIA_CHECK_OPTION(!out.empty(), "out is empty; give the session folder");
   STRIA_CHECK_OPTION_GE(view, 0);
+  STRIA_CHECK_OPTION(std::isfinite(turntable_deg), "turntable_deg is not finite");
   STRIA_CHECK_OPTION(!(resume && overwrite), "resume and overwrite exclude each other");
   STRIA_CHECK_OPTION_GE(reconnect_timeout_s, 0.0);
   STRIA_CHECK_OPTION_GE(max_reconnects, 0);
@@ -229,7 +245,26 @@ std::string RecordSummary::BriefReport() const {
 RecordSummary RecordScan(const StationConfig& station, const RecordOptions& options) {
   ThrowIfInvalid(options, "RecordOptions");
   const auto wall_start = std::chrono::steady_clock::now();
-  std::unique_ptr<StationDevices> devices = OpenStation(station);
+  // A session in `out` without frames of this view gets the view added (a turntable scan, view by view).
+  bool add_view = false;
+  if (!options.resume && !options.overwrite && std::filesystem::exists(options.out + "/" + kManifestName)) {
+    const SessionManifest existing = Session::Open(options.out).manifest();
+    const bool has_view = std::any_of(existing.frames.begin(), existing.frames.end(),
+                                      [&](const FrameRecord& frame) { return frame.view == options.view; });
+    if (has_view) {
+      ThrowInputError(options.out, "already holds a session with view " + std::to_string(options.view),
+                      "Choose another folder, record another view (--view), add the missing frames of a partial "
+                      "view (--resume) or replace the whole session (--overwrite)");
+    }
+    add_view = true;
+  }
+  const bool sim = station.camera_kind == "sim";
+  const bool sim_turntable = sim && station.sim.turntable;
+  if (sim_turntable) {
+    STRIA_LOG(Info) << "the simulated turntable turns to " << options.turntable_deg << " deg (view " << options.view
+                    << ")";
+  }
+  std::unique_ptr<StationDevices> devices = OpenStation(station, options.turntable_deg);
   Projector& projector = *devices->projector;
   V4l2Camera& camera = *devices->camera;
 
@@ -239,14 +274,20 @@ RecordSummary RecordScan(const StationConfig& station, const RecordOptions& opti
   for (int i = 0; i < num_patterns; ++i) images.push_back(RenderPattern(spec, i));
   projector.Load(images);
 
+  const std::string truth_folder = options.out + "/ground_truth";
   std::unique_ptr<SessionWriter> writer;
-  if (options.resume) {
-    writer = std::make_unique<SessionWriter>(options.out, SessionWriter::Resume{});
-    const SessionManifest& m = writer->manifest();
+  if (options.resume || add_view) {
+    // Checked before the writer reopens the session, so a refused run leaves it as it was.
+    const SessionManifest m = Session::Open(options.out).manifest();
     if (m.patterns.family != spec.family || m.patterns.params != spec.params ||
         m.camera.width != camera.Info().width || m.camera.height != camera.Info().height) {
-      ThrowInputError(options.out, "the partial session was recorded with other patterns or another camera size",
-                      "Resume with the station file it was recorded with, or record into a new folder");
+      ThrowInputError(options.out, "the session was recorded with other patterns or another camera size",
+                      "Record with the station file it was recorded with, or into a new folder");
+    }
+    if (options.resume) {
+      writer = std::make_unique<SessionWriter>(options.out, SessionWriter::Resume{});
+    } else {
+      writer = std::make_unique<SessionWriter>(options.out, SessionWriter::AddViews{});
     }
   } else {
     SessionManifest manifest;
@@ -254,21 +295,32 @@ RecordSummary RecordScan(const StationConfig& station, const RecordOptions& opti
     manifest.projector = projector.Info();
     manifest.patterns = spec;
     manifest.notes = "recorded by stria record with " + station.path;
-    const bool sim = station.camera_kind == "sim";
     if (sim) {
       manifest.ground_truth = "ground_truth";
       manifest.calibration = "ground_truth/calibration.yaml";
-      manifest.notes += " (simulated scene '" + station.sim.scene + "')";
+      manifest.notes += " (simulated scene '" + station.sim.scene + "'" + (sim_turntable ? " on a turntable" : "") + ")";
     } else if (!station.calibration.empty()) {
       manifest.calibration = "calibration.yaml";
     }
+    // The simulated object's turntable is known (the board's is what the board session calibrates).
+    const SimSceneOptions& scene = sim ? devices->rig->options().scene : SimSceneOptions();
+    const bool object_on_table = sim_turntable && station.sim.scene != "board";
+    if (object_on_table) manifest.turntable = SimTurntableInfo(scene, TurntableObjectMesh(scene));
     writer = std::make_unique<SessionWriter>(options.out, manifest, options.overwrite);
-    if (sim) {
-      WriteGroundTruth(options.out + "/ground_truth", devices->rig->truth());
-      WriteMeshPly(options.out + "/ground_truth/scene.ply", devices->rig->scene_mesh());
+    if (sim_turntable) {
+      MakeDirectories(truth_folder);
+      WriteCalibration(truth_folder + "/calibration.yaml", devices->rig->options().rig);
+      if (object_on_table) WriteMeshPly(truth_folder + "/object.ply", TurntableObjectMesh(scene));
+    } else if (sim) {
+      WriteGroundTruth(truth_folder, devices->rig->truth());
+      WriteMeshPly(truth_folder + "/scene.ply", devices->rig->scene_mesh());
     } else if (!station.calibration.empty()) {
       WriteFileAtomic(options.out + "/calibration.yaml", ReadFile(station.calibration));
     }
+  }
+  if (sim_turntable) {
+    WriteTurntableViewTruth(truth_folder, options.view, *devices->rig,
+                            SceneTurntableAxis(devices->rig->options().scene), options.turntable_deg);
   }
 
   std::set<int> present;
@@ -291,7 +343,8 @@ RecordSummary RecordScan(const StationConfig& station, const RecordOptions& opti
   Progress progress("Recording", static_cast<int64_t>(missing.size()));
   const std::string camera_device = camera.device();
   const auto on_frame = [&](const SyncedFrame& synced) {
-    writer->AddFrame(synced.pattern, synced.frame.image, options.view, synced.frame.timestamp_ns);
+    writer->AddFrame(synced.pattern, synced.frame.image, options.view, synced.frame.timestamp_ns,
+                     options.turntable_deg);
     ++summary.captured;
     summary.rejected_frames += synced.rejected_frames;
     summary.reshows += synced.shows - 1;
@@ -352,6 +405,59 @@ RecordSummary RecordScan(const StationConfig& station, const RecordOptions& opti
   writer->Finish();
   summary.seconds = std::chrono::duration<double>(std::chrono::steady_clock::now() - wall_start).count();
   return summary;
+}
+
+std::string TurntableRecordOptions::Check() const {
+  STRIA_CHECK_OPTION_GE(views, 1);
+  STRIA_CHECK_OPTION(std::isfinite(first_deg) && std::isfinite(step_deg), "first_deg or step_deg is not finite");
+  return {};
+}
+
+std::vector<RecordSummary> RecordTurntableScan(const StationConfig& station, RecordOptions options,
+                                               const TurntableRecordOptions& turntable, const TurnTable& turn) {
+  ThrowIfInvalid(turntable, "TurntableRecordOptions");
+  const double step = turntable.step_deg != 0 ? turntable.step_deg : 360.0 / turntable.views;
+  const bool resume = options.resume;
+  std::vector<RecordSummary> summaries;
+  for (int k = 0; k < turntable.views; ++k) {
+    options.view = k;
+    options.turntable_deg = turntable.first_deg + step * k;
+    options.resume = false;
+    if (resume && std::filesystem::exists(options.out + "/" + kManifestName)) {
+      const Session session = Session::Open(options.out);
+      const int num_patterns = NumPatterns(session.manifest().patterns);
+      int present = 0;
+      for (const FrameRecord& frame : session.manifest().frames) present += frame.view == k ? 1 : 0;
+      if (present == num_patterns) {
+        STRIA_LOG(Info) << options.out << ": view " << k << " is recorded already";
+        continue;
+      }
+      options.resume = present > 0;  // complete the view; a view without frames is added
+    }
+    if (!turn(k, turntable.views, options.turntable_deg)) {
+      STRIA_LOG(Warning) << "stopped before view " << k << " of " << turntable.views << "; the views recorded stay in "
+                         << options.out << " (go on later with --resume)";
+      break;
+    }
+    // The first view of a new recording replaces an earlier session only when asked; later views add to it.
+    if (k > 0) options.overwrite = false;
+    summaries.push_back(RecordScan(station, options));
+  }
+  return summaries;
+}
+
+std::vector<cv::Mat> CaptureStationImages(const StationConfig& station, const MakeProjectorImages& make_images) {
+  std::unique_ptr<StationDevices> devices = OpenStation(station);
+  const ProjectorInfo info = devices->projector->Info();
+  const std::vector<cv::Mat> images = make_images(info.width, info.height);
+  devices->projector->Load(images);
+  const std::unique_ptr<SyncPolicy> policy = MakeSyncPolicy(station.sync_policy, station.sync, station.path);
+  std::vector<int> order(images.size());
+  for (size_t i = 0; i < images.size(); ++i) order[i] = static_cast<int>(i);
+  std::vector<cv::Mat> frames(images.size());
+  policy->Acquire(*devices->projector, *devices->camera, order,
+                  [&](const SyncedFrame& synced) { frames[synced.pattern] = synced.frame.image.clone(); });
+  return frames;
 }
 
 MeasureLatencySummary MeasureStationLatency(const StationConfig& station, const LatencyOptions& options) {

@@ -2,7 +2,10 @@
 
 #include <algorithm>
 #include <cstdio>
+#include <filesystem>
 #include <string>
+#include <utility>
+#include <vector>
 
 #include <gmock/gmock.h>
 #include <gtest/gtest.h>
@@ -177,7 +180,105 @@ TEST(RecordTest, UnplugWithoutReturnEndsAfterTheReconnectTimeout) {
   EXPECT_THAT(bad.Check(), HasSubstr("reconnect_timeout_s"));
 }
 
-// A sync that cannot be satisfied ends with the policy's message and a partial session.
+// A turntable scan at the station (the simulated table turns itself): each view is recorded at its angle into the
+// one session, and every frame (noise 0) is exactly the simulated rig's image of its pattern with the box turned to
+// that angle; the session knows the simulated table's axis and holds the truth of each view.
+TEST(RecordTest, TurntableScanRecordsEachViewAtItsAngle) {
+  const std::string folder = MakeTestFolder();
+  const StationConfig station = ParseStationConfig(
+      "camera:\n  kind: sim\n  device: /dev/video0\n  exposure_us: 10000\nprojector:\n  kind: sim\n"
+      "sync:\n  policy: software\n  latency_ms: 70\n"
+      "sim:\n  scene: box\n  scale: 0.25\n  latency_ms: 60\n  noise: 0\n  turntable: true\n"
+      "patterns:\n  family: gray\n  params: {rows: \"false\"}\n",
+      "station.yaml");
+  RecordOptions options;
+  options.out = folder + "/session";
+  TurntableRecordOptions turntable;
+  turntable.views = 2;
+  turntable.first_deg = 30;
+  turntable.step_deg = 90;
+  std::vector<std::pair<int, double>> turns;
+  const TurnTable turn = [&](int view, int views, double angle_deg) {
+    EXPECT_EQ(views, 2);
+    turns.emplace_back(view, angle_deg);
+    return true;
+  };
+  ASSERT_EQ(RecordTurntableScan(station, options, turntable, turn).size(), 2u);
+  EXPECT_EQ(turns, (std::vector<std::pair<int, double>>{{0, 30.0}, {1, 120.0}}));
+
+  const Session session = Session::Open(options.out);
+  ASSERT_EQ(session.manifest().status, SessionStatus::kComplete);
+  EXPECT_EQ(session.Views(), (std::vector<int>{0, 1}));
+  EXPECT_TRUE(session.manifest().turntable.known);
+  EXPECT_EQ(session.manifest().turntable.axis[1], -1.0);
+  EXPECT_EQ(session.manifest().turntable.point_mm[2], 500.0);
+  for (const char* file : {"calibration.yaml", "object.ply", "view_0/depth.tiff", "view_1/camera_from_turntable.yaml"}) {
+    EXPECT_TRUE(std::filesystem::exists(options.out + "/ground_truth/" + file)) << file;
+  }
+  const int n = NumPatterns(session.manifest().patterns);
+  for (int view = 0; view < 2; ++view) {
+    const double angle = 30 + 90 * view;
+    SimRigOptions rig_options;
+    rig_options.rig = ScaledSimCalibration(0.25);
+    rig_options.scene.name = "box";
+    rig_options.scene.turntable = true;
+    rig_options.scene.turntable_deg = angle;
+    rig_options.photometry.noise_sigma = 0;
+    const SimRig rig(rig_options);
+    const std::vector<cv::Mat> frames = session.ReadView(view);
+    ASSERT_EQ(static_cast<int>(frames.size()), n);
+    for (int k = 0; k < n; ++k) {
+      const cv::Mat expected = rig.Render(RenderPattern(session.manifest().patterns, k), 0);
+      EXPECT_EQ(cv::norm(frames[k], expected, cv::NORM_INF), 0) << "view " << view << ", pattern " << k;
+    }
+    for (const FrameRecord& frame : session.manifest().frames) {
+      if (frame.view == view) {
+        EXPECT_EQ(frame.turntable_deg, angle);
+      }
+    }
+  }
+}
+
+// Recording view by view: a view the session holds is refused (naming the folder and the view), a view with other
+// patterns too; an operator who stops keeps the views recorded, and resume goes on from the first view missing.
+TEST(RecordTest, TurntableViewsAreAddedStoppedAndResumed) {
+  const std::string folder = MakeTestFolder();
+  const std::string text = SimStation(0.01) + "patterns:\n  family: gray\n  params: {rows: \"false\"}\n";
+  const StationConfig station = ParseStationConfig(text, "station.yaml");
+  RecordOptions options;
+  options.out = folder + "/session";
+  TurntableRecordOptions turntable;
+  turntable.views = 3;  // 0, 120, 240 degrees
+  std::vector<int> turned;
+  const TurnTable stop_at_second = [&](int view, int, double) {
+    turned.push_back(view);
+    return view < 1;
+  };
+  EXPECT_EQ(RecordTurntableScan(station, options, turntable, stop_at_second).size(), 1u);
+  EXPECT_EQ(Session::Open(options.out).Views(), (std::vector<int>{0}));
+  EXPECT_THAT(InputErrorText([&] { RecordScan(station, options); }),
+              HasSubstr("session: already holds a session with view 0"));
+  RecordOptions other = options;
+  other.view = 1;
+  EXPECT_THAT(InputErrorText([&] { RecordScan(ParseStationConfig(SimStation(0.01), "station.yaml"), other); }),
+              HasSubstr("the session was recorded with other patterns or another camera size"));
+  EXPECT_EQ(Session::Open(options.out).manifest().status, SessionStatus::kComplete);  // left as it was
+
+  turned.clear();
+  options.resume = true;
+  const TurnTable go_on = [&](int view, int, double) {
+    turned.push_back(view);
+    return true;
+  };
+  EXPECT_EQ(RecordTurntableScan(station, options, turntable, go_on).size(), 2u);
+  EXPECT_EQ(turned, (std::vector<int>{1, 2}));
+  const Session session = Session::Open(options.out);
+  EXPECT_EQ(session.manifest().status, SessionStatus::kComplete);
+  EXPECT_EQ(session.Views(), (std::vector<int>{0, 1, 2}));
+  EXPECT_FALSE(session.manifest().turntable.known);  // a station without a simulated table: the axis is calibrated
+  for (const FrameRecord& frame : session.manifest().frames) EXPECT_EQ(frame.turntable_deg, 120.0 * frame.view);
+}
+
 // A colour-stripe sequence at the station: the colour camera delivers BGR frames (the sim camera through YUYV, as
 // a UVC camera, or through an RGGB Bayer sensor), the session holds them with the camera's pixel format, and it
 // reconstructs against the truth like a simulated one. The same scene simulated directly (every channel at every
@@ -264,6 +365,7 @@ TEST(RecordTest, ColourStripesOnAMonoSetupGiveClearErrors) {
                         "backend projects 8-bit grey patterns. Use projector.kind display"));
 }
 
+// A sync that cannot be satisfied ends with the policy's message and a partial session.
 TEST(RecordTest, SyncFailureLeavesAPartialSession) {
   const std::string folder = MakeTestFolder();
   std::string text = SimStation(0, "", 5000);

@@ -37,6 +37,32 @@ std::string PoseYaml(const Rigid3d& camera_from_turntable, double angle_deg) {
 
 }  // namespace
 
+TurntableInfo SimTurntableInfo(const SimSceneOptions& scene, const TriangleMesh& object) {
+  const TurntableAxis axis = SceneTurntableAxis(scene);
+  TurntableInfo info;
+  info.known = true;
+  for (int i = 0; i < 3; ++i) {
+    info.point_mm[i] = axis.point_mm[i];
+    info.axis[i] = axis.direction[i];
+  }
+  info.has_plate = true;
+  info.plate_z_mm = std::numeric_limits<double>::infinity();
+  for (const Eigen::Vector3d& vertex : object.vertices) info.plate_z_mm = std::min(info.plate_z_mm, vertex.z());
+  return info;
+}
+
+void WriteTurntableViewTruth(const std::string& truth_folder, int view, const SimRig& rig, const TurntableAxis& axis,
+                             double angle_deg) {
+  const std::string view_folder = truth_folder + "/view_" + std::to_string(view);
+  WriteGroundTruth(view_folder, rig.truth());
+  WriteFileAtomic(view_folder + "/camera_from_turntable.yaml",
+                  PoseYaml(CameraFromTurntable(axis, angle_deg), angle_deg));
+}
+
+Rigid3d CameraFromTurntableBoard(const SimSceneOptions& scene, double angle_deg) {
+  return CameraFromTurntable(SceneTurntableAxis(scene), angle_deg) * StandingBoard(scene, 20);
+}
+
 std::string TurntableSimOptions::Check() const {
   STRIA_CHECK_OPTION_GE(views, 1);
   STRIA_CHECK_OPTION(std::isfinite(first_deg), "first_deg is not finite");
@@ -69,17 +95,8 @@ void SimulateTurntableSession(const SimRigOptions& options, const TurntableSimOp
   const TurntableAxis axis = SceneTurntableAxis(options.scene);
 
   SessionManifest manifest = SimSessionManifest(options, patterns, 1);
-  manifest.turntable.known = true;
-  for (int i = 0; i < 3; ++i) {
-    manifest.turntable.point_mm[i] = axis.point_mm[i];
-    manifest.turntable.axis[i] = axis.direction[i];
-  }
   const TriangleMesh object = TurntableObjectMesh(options.scene);
-  manifest.turntable.has_plate = true;
-  manifest.turntable.plate_z_mm = std::numeric_limits<double>::infinity();
-  for (const Eigen::Vector3d& vertex : object.vertices) {
-    manifest.turntable.plate_z_mm = std::min(manifest.turntable.plate_z_mm, vertex.z());
-  }
+  manifest.turntable = SimTurntableInfo(options.scene, object);
   manifest.notes = "simulated scene '" + options.scene.name + "' on a turntable, " +
                    std::to_string(turntable.views) + " views";
   SessionWriter writer(folder, manifest, overwrite);
@@ -94,9 +111,7 @@ void SimulateTurntableSession(const SimRigOptions& options, const TurntableSimOp
     const double angle = turntable.first_deg + 360.0 * k / turntable.views;
     view_options.scene.turntable_deg = angle;
     const SimRig rig(view_options);
-    const std::string view_folder = truth_folder + "/view_" + std::to_string(k);
-    WriteGroundTruth(view_folder, rig.truth());
-    WriteFileAtomic(view_folder + "/camera_from_turntable.yaml", PoseYaml(CameraFromTurntable(axis, angle), angle));
+    WriteTurntableViewTruth(truth_folder, k, rig, axis, angle);
     for (int i = 0; i < num_patterns; ++i) {
       writer.AddFrame(i, rig.Render(i == 0 ? first : RenderPattern(patterns, i), k * num_patterns + i), k, -1,
                       angle);

@@ -6,6 +6,7 @@
 
 #include <string>
 
+#include "capture/session.h"
 #include "geometry/mesh.h"
 #include "geometry/turntable.h"
 #include "pattern/pattern_sequence.h"
@@ -29,6 +30,15 @@ TurntableAxis SceneTurntableAxis(const SimSceneOptions& scene);
 // The object alone (no disc, no backdrop) in the turntable frame, mm: what a model of the scan is compared with.
 // Throws InputError for a missing or bad mesh file.
 TriangleMesh TurntableObjectMesh(const SimSceneOptions& scene);
+
+// The manifest's turntable of a simulated turntable session: the scene's axis, and the plate at the lowest
+// turntable-frame z of `object` (TurntableObjectMesh(scene)).
+TurntableInfo SimTurntableInfo(const SimSceneOptions& scene, const TriangleMesh& object);
+
+// Writes the ground truth of one turntable view into <truth_folder>/view_<view>/: WriteGroundTruth's maps of
+// `rig` and camera_from_turntable.yaml (CameraFromTurntable(axis, angle_deg); format below).
+void WriteTurntableViewTruth(const std::string& truth_folder, int view, const SimRig& rig, const TurntableAxis& axis,
+                             double angle_deg);
 
 // Renders `turntable.views` views of options.scene (which must be an object; `turntable` is set here) into one
 // session at `folder`: frames of view k carry view = k and turntable_deg = its angle (noise draw
@@ -58,6 +68,10 @@ struct TurntableBoardSimOptions {
 // the image): its printed side faces -y of the turntable frame (toward the camera), offset_mm before the axis,
 // its centre at the axis point's height.
 Rigid3d StandingBoard(const SimSceneOptions& scene, double offset_mm);
+
+// The pose of the default standing board (StandingBoard(scene, 20 mm)) with the turntable at `angle_deg`, about
+// the scene's turntable axis.
+Rigid3d CameraFromTurntableBoard(const SimSceneOptions& scene, double angle_deg);
 
 // Renders the board at every angle (all patterns; view k's frames carry turntable_deg = its angle, noise draw
 // k * patterns + pattern) into one session at `folder`, with ground_truth/calibration.yaml and

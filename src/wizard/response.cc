@@ -7,6 +7,7 @@
 
 #include <opencv2/imgproc.hpp>
 
+#include "pipeline/record.h"
 #include "util/error.h"
 #include "util/file_util.h"
 #include "util/options.h"
@@ -147,17 +148,33 @@ ResponseCurve FitResponse(const std::vector<cv::Mat>& frames, const std::vector<
   return curve;
 }
 
-ResponseCurve MeasureResponse(const ShowAndCapture& show_and_capture, int projector_width, int projector_height,
-                              const ResponseOptions& options, const std::string& where) {
+std::vector<cv::Mat> ResponseRamp(int projector_width, int projector_height, const ResponseOptions& options,
+                                  std::vector<double>* levels) {
   ThrowIfInvalid(options, "ResponseOptions");
   STRIA_CHECK(projector_width > 0 && projector_height > 0);
-  std::vector<cv::Mat> frames;
-  std::vector<double> levels;
+  std::vector<cv::Mat> images;
+  levels->clear();
   for (int i = 0; i < options.levels; ++i) {
     const int level = static_cast<int>(std::lround(255.0 * i / (options.levels - 1)));
-    const cv::Mat image(projector_height, projector_width, CV_8UC1, cv::Scalar(level));
+    images.emplace_back(projector_height, projector_width, CV_8UC1, cv::Scalar(level));
+    levels->push_back(level / 255.0);
+  }
+  return images;
+}
+
+ResponseCurve MeasureStationResponse(const StationConfig& station, const ResponseOptions& options) {
+  std::vector<double> levels;
+  const std::vector<cv::Mat> frames = CaptureStationImages(
+      station, [&](int width, int height) { return ResponseRamp(width, height, options, &levels); });
+  return FitResponse(frames, levels, options, station.path);
+}
+
+ResponseCurve MeasureResponse(const ShowAndCapture& show_and_capture, int projector_width, int projector_height,
+                              const ResponseOptions& options, const std::string& where) {
+  std::vector<double> levels;
+  std::vector<cv::Mat> frames;
+  for (const cv::Mat& image : ResponseRamp(projector_width, projector_height, options, &levels)) {
     frames.push_back(show_and_capture(image));
-    levels.push_back(level / 255.0);
   }
   return FitResponse(frames, levels, options, where);
 }

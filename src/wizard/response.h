@@ -20,6 +20,8 @@
 
 #include <opencv2/core/mat.hpp>
 
+#include "capture/station.h"
+
 namespace stria {
 
 struct ResponseOptions {
@@ -41,6 +43,11 @@ struct ResponseCurve {
   int pixels = 0;                // pixels used
 };
 
+// The grey ramp: options.levels uniform images (CV_8UC1 of the projector's size), evenly spaced from 0 to 255;
+// `levels` receives each image's level as a fraction of full scale.
+std::vector<cv::Mat> ResponseRamp(int projector_width, int projector_height, const ResponseOptions& options,
+                                  std::vector<double>* levels);
+
 // Shows `projector_image` (CV_8UC1 of the projector's size) and returns the camera frame that saw it.
 using ShowAndCapture = std::function<cv::Mat(const cv::Mat& projector_image)>;
 
@@ -49,6 +56,11 @@ using ShowAndCapture = std::function<cv::Mat(const cv::Mat& projector_image)>;
 // the exposure").
 ResponseCurve MeasureResponse(const ShowAndCapture& show_and_capture, int projector_width, int projector_height,
                               const ResponseOptions& options, const std::string& where);
+
+// The ramp at a station: shown and captured in sync through its devices (pipeline/record.h CaptureStationImages:
+// the real projector and camera, or a station of kind sim) and fitted. Throws InputError naming the station file
+// for too few usable pixels, or as CaptureStationImages for its devices.
+ResponseCurve MeasureStationResponse(const StationConfig& station, const ResponseOptions& options);
 
 // The fit alone: frames[i] is the camera frame under level options-ramp level i (all CV_8UC1 or all CV_16UC1,
 // same size, at least 4).

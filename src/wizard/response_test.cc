@@ -71,6 +71,25 @@ StationConfig SimStation(double latency_ms) {
                             "test station");
 }
 
+// The grey ramp through a station's devices (the real capture path: fake V4L2 camera, software sync against the
+// simulated projector's 60 ms lag) finds the station camera's gamma within 2 %, as the direct render does.
+TEST(Response, StationRampRecoversTheCameraGamma) {
+  StationConfig station = SimStation(60);
+  station.sim.camera_gamma = 2.2;
+  const ResponseCurve curve = MeasureStationResponse(station, ResponseOptions());
+  std::printf("station response: true gamma 2.2, measured %.4f (fit RMS %.5f, %d pixels)\n", curve.gamma,
+              curve.fit_rms, curve.pixels);
+  EXPECT_NEAR(curve.gamma, 2.2, 0.02 * 2.2);
+  EXPECT_LT(curve.fit_rms, 0.01);
+  ASSERT_EQ(curve.values.size(), 17u);
+  for (size_t i = 1; i < curve.values.size(); ++i) EXPECT_GT(curve.values[i], curve.values[i - 1]);
+  // The station file's key reaches the simulated camera.
+  EXPECT_DOUBLE_EQ(ParseStationConfig("camera: {kind: sim}\nprojector: {kind: sim}\nsim: {camera_gamma: 1.8}\n",
+                                      "s.yaml")
+                       .sim.camera_gamma,
+                   1.8);
+}
+
 // The simulated projector lags a known 60 ms; the camera runs at 30 fps with start-of-exposure timestamps, so each
 // trial measures the latency plus at most one frame period (capture/sync.h MeasureLatency).
 TEST(Latency, SimulatedStationKnownLatency) {

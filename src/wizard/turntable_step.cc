@@ -1,6 +1,7 @@
 #include "wizard/turntable_step.h"
 
 #include <filesystem>
+#include <sstream>
 
 #include "pattern/gray_code.h"
 #include "sim/sim_rig.h"
@@ -16,7 +17,11 @@ std::string TurntableStepOptions::Check() const {
   if (!board_violation.empty()) return "board: " + board_violation;
   const std::string axis_violation = axis.Check();
   if (!axis_violation.empty()) return "axis: " + axis_violation;
-  if (session.empty()) {
+  if (session.empty() && station) {
+    STRIA_CHECK_OPTION(static_cast<bool>(turn), "turn is empty; a station needs the operator's turn callback");
+    const std::string views_violation = station_views.Check();
+    if (!views_violation.empty()) return "station_views: " + views_violation;
+  } else if (session.empty()) {
     STRIA_CHECK_OPTION_GT(sim_scale, 0.0);
     STRIA_CHECK_OPTION_GE(sim_noise_sigma, 0.0);
     STRIA_CHECK_OPTION(sim_axis.direction.norm() > 0, "sim_axis.direction must not be zero");
@@ -36,7 +41,27 @@ TurntableStepResult RunTurntableStep(const RigCalibration& calibration, const Tu
   }
   TurntableStepResult result;
   result.session = options.session;
-  if (result.session.empty()) {
+  if (result.session.empty() && options.station) {
+    result.session = (std::filesystem::path(work_folder) / "turntable_board").string();
+    LogHeading("recording the board on the turntable of " + options.station->path);
+    MakeDirectories(work_folder);
+    RecordOptions record;
+    record.out = result.session;
+    record.overwrite = true;
+    const size_t recorded =
+        RecordTurntableScan(*options.station, record, options.station_views, options.turn).size();
+    if (recorded < static_cast<size_t>(options.station_views.views)) {
+      const TurntableRecordOptions& views = options.station_views;
+      std::ostringstream remedy;
+      remedy << "Record the missing angles (stria record --rig " << options.station->path << " --out "
+             << result.session << " --views " << views.views << " --first-deg " << views.first_deg
+             << " --step-deg " << views.step_deg << " --resume) and pass the session with --turntable-session";
+      ThrowInputError(result.session,
+                      "the board was recorded at " + std::to_string(recorded) + " of " +
+                          std::to_string(views.views) + " turntable angles",
+                      remedy.str());
+    }
+  } else if (result.session.empty()) {
     result.session = (std::filesystem::path(work_folder) / "turntable_board").string();
     LogHeading("rendering the board on the simulated turntable");
     SimRigOptions rig;

@@ -6,12 +6,14 @@
 #pragma once
 
 #include <cstdint>
+#include <optional>
 #include <string>
 
 #include "calib/board_detect.h"
 #include "calib/turntable_axis.h"
 #include "geometry/calibration.h"
 #include "geometry/turntable.h"
+#include "pipeline/record.h"
 #include "sim/turntable.h"
 
 namespace stria {
@@ -19,9 +21,15 @@ namespace stria {
 struct TurntableStepOptions {
   ChessboardSpec board;        // the board on the turntable (a chessboard)
   TurntableAxisOptions axis;   // the fit
-  std::string session;         // a recorded board-on-turntable session; empty: rendered by the simulated rig
-  // The simulated rig (session empty): the default rig at this scale (it must be the one the calibration poses
-  // came from), the board standing 20 mm before `sim_axis` at the angles of `views`.
+  std::string session;         // a recorded board-on-turntable session; empty: recorded at `station`, or rendered
+  // A station (session empty): the board views are recorded there (pipeline/record.h RecordTurntableScan, one view
+  // per angle of station_views) into <work_folder>/turntable_board, `turn` called before each view (the operator
+  // turns the table; on a sim station with sim.turntable and the board scene the simulated table turns itself).
+  std::optional<StationConfig> station;
+  TurntableRecordOptions station_views{9, -60, 15};
+  TurnTable turn;
+  // The simulated rig (session empty, no station): the default rig at this scale (it must be the one the
+  // calibration poses came from), the board standing 20 mm before `sim_axis` at the angles of `views`.
   double sim_scale = 0.5;
   double sim_noise_sigma = 0.01;  // fraction of full scale
   uint64_t sim_seed = 7;
@@ -38,10 +46,12 @@ struct TurntableStepResult {
   std::string applied_to; // the scan session whose session.yaml received the axis ("" when none)
 };
 
-// Runs the step: renders the board session into <work_folder>/turntable_board when options.session is empty,
-// fits the axis with `calibration`, writes `axis_path` (WriteTurntableAxisFile) and, when `apply` is not empty,
-// the axis into that scan session's session.yaml (ApplyTurntableAxis). Throws InputError (naming the session or
-// file) for a chessboard spec that is not a chessboard, a session without usable board views, or a bad `apply`.
+// Runs the step: when options.session is empty, records (options.station) or renders the board session into
+// <work_folder>/turntable_board; fits the axis with `calibration`, writes `axis_path` (WriteTurntableAxisFile)
+// and, when `apply` is not empty, the axis into that scan session's session.yaml (ApplyTurntableAxis). Throws
+// InputError (naming the session or file) for a chessboard spec that is not a chessboard, a session without
+// usable board views, or a bad `apply`; the operator stopping before every view was recorded is an InputError
+// too (the views recorded stay).
 TurntableStepResult RunTurntableStep(const RigCalibration& calibration, const TurntableStepOptions& options,
                                      const std::string& work_folder, const std::string& axis_path,
                                      const std::string& apply = "");
