@@ -11,3 +11,4 @@ stria_add_test(MODULE geometry NAME calibration_test SRCS calibration_test.cc
   LINK_LIBS stria_geometry opencv_core opencv_calib3d)
 stria_add_test(MODULE geometry NAME fit_test SRCS fit_test.cc LINK_LIBS stria_geometry)
 stria_add_test(MODULE geometry NAME mesh_test SRCS mesh_test.cc LINK_LIBS stria_geometry)
+stria_add_test(MODULE geometry NAME turntable_test SRCS turntable_test.cc LINK_LIBS stria_geometry)

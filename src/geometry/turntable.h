@@ -3,6 +3,9 @@
 // frame; a view's pose follows from it and the view's turntable angle.
 #pragma once
 
+#include <cstdint>
+#include <vector>
+
 #include <Eigen/Core>
 
 #include "geometry/rigid3.h"
@@ -20,5 +23,16 @@ struct TurntableAxis {
 // point q of the turntable frame is at point_mm + R0 q in the camera, and at angle a at point_mm + R0 Rz(a) q.
 // A zero direction is a caller bug (InternalError).
 Rigid3d CameraFromTurntable(const TurntableAxis& axis, double angle_deg);
+
+// A turntable known only roughly, as a registration starts from it (`stria scan --perturb-deg D --perturb-mm M`,
+// the registration's check on simulated sessions): the axis direction turned by exactly `deg` degrees about a
+// random direction across it, the axis point moved exactly `mm` across the axis (another random direction), and
+// every view's angle but the first off by +deg or -deg (random signs). Drawn from `seed` (mt19937_64); deg = mm = 0
+// gives the axis unchanged and no angle errors.
+struct PerturbedTurntable {
+  TurntableAxis axis;
+  std::vector<double> angle_error_deg;  // per view, degrees; [0] = 0
+};
+PerturbedTurntable PerturbTurntable(const TurntableAxis& axis, int views, double deg, double mm, uint64_t seed);
 
 }  // namespace stria

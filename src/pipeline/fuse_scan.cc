@@ -6,7 +6,6 @@
 #include <cstdio>
 #include <filesystem>
 #include <limits>
-#include <random>
 #include <sstream>
 
 #include "capture/session.h"
@@ -156,29 +155,13 @@ FuseScanSummary FuseScan(const std::string& path, const std::string& out_folder,
   LogHeading("fuse: views of " + scan.session_folder);
   std::vector<FuseView> views;
   std::vector<CarveView> carve_views;
-  // The poses fusion starts from: the session's, or with perturb_deg / perturb_mm those of a turntable whose axis
-  // is turned by perturb_deg about a random direction across it and moved perturb_mm across it, with every view's
-  // angle but the first off by +-perturb_deg (random signs).
-  TurntableAxis start_axis = scan.axis;
-  std::vector<double> angle_error_deg(scan.views.size(), 0.0);
+  // The poses fusion starts from: the session's, or with perturb_deg / perturb_mm a perturbed turntable's.
   const bool perturbed = options.perturb_deg > 0 || options.perturb_mm > 0;
-  if (perturbed) {
-    std::mt19937_64 rng(options.perturb_seed);
-    std::normal_distribution<double> normal(0.0, 1.0);
-    const Eigen::Vector3d u = scan.axis.direction.normalized();
-    auto across = [&] {  // the draws sequenced, z first as GCC drew them (argument order is unspecified)
-      const double z = normal(rng);
-      const double y = normal(rng);
-      const double x = normal(rng);
-      return Eigen::Vector3d(x, y, z).cross(u).normalized();
-    };
-    start_axis.direction = AxisAngle(across(), options.perturb_deg * 3.14159265358979323846 / 180) * u;
-    start_axis.point_mm = scan.axis.point_mm + options.perturb_mm * across();
-    for (size_t i = 1; i < angle_error_deg.size(); ++i) {
-      angle_error_deg[i] = normal(rng) > 0 ? options.perturb_deg : -options.perturb_deg;
-    }
-  }
-  for (const TurntableView& turntable_view : scan.views) {
+  const PerturbedTurntable start_turntable =
+      PerturbTurntable(scan.axis, static_cast<int>(scan.views.size()), options.perturb_deg, options.perturb_mm,
+                       options.perturb_seed);
+  for (size_t index = 0; index < scan.views.size(); ++index) {
+    const TurntableView& turntable_view = scan.views[index];
     const int k = turntable_view.view;
     const fs::path view_folder = turntable_view.folder;
     const cv::Mat& depth = turntable_view.depth;
@@ -188,7 +171,8 @@ FuseScanSummary FuseScan(const std::string& path, const std::string& out_folder,
     view.camera_from_turntable = turntable_view.camera_from_turntable;
     if (perturbed) {
       view.camera_from_turntable =
-          CameraFromTurntable(start_axis, turntable_view.turntable_deg + angle_error_deg[views.size()]);
+          CameraFromTurntable(start_turntable.axis,
+                              turntable_view.turntable_deg + start_turntable.angle_error_deg[index]);
     }
     const float nan = std::numeric_limits<float>::quiet_NaN();
     view.points = cv::Mat(depth.size(), CV_32FC3, cv::Scalar(nan, nan, nan));
