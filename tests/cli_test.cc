@@ -96,6 +96,32 @@ TEST(CliTest, BadInputGivesExitTwoAndNamesTheFile) {
   EXPECT_THAT(result.output, HasSubstr("none.xml"));
 }
 
+// `stria record --views` at a station whose table the operator turns: it asks before each view, `q` stops with
+// the views recorded kept, and --resume goes on from the first view missing.
+TEST(CliTest, RecordATurntableScanAsksBeforeEachView) {
+  const std::string folder = MakeTestFolder();
+  const std::string station = folder + "/station.yaml";
+  WriteFileAtomic(station, ReadFile(SourceDir() + "/config/station.sim.yaml") +
+                               "patterns:\n  family: gray\n  params: {rows: \"false\"}\n");
+  WriteFileAtomic(folder + "/first.txt", "\nq\n");
+  WriteFileAtomic(folder + "/rest.txt", "\n");
+  const std::string record = "record --rig " + station + " --out " + folder + "/scan --views 2 --first-deg 10";
+  StriaRun result = RunStria(record + " < " + folder + "/first.txt");
+  ASSERT_EQ(result.status, 0) << result.output;
+  EXPECT_THAT(result.output, HasSubstr("turn the turntable to 10.0 deg (view 1 of 2) and press Enter"));
+  EXPECT_THAT(result.output, HasSubstr("turn the turntable to 190.0 deg (view 2 of 2)"));
+  EXPECT_THAT(result.output, HasSubstr("the session holds 1 of 2 views; go on with the same command and --resume"));
+  result = RunStria(record + " --resume < " + folder + "/rest.txt");
+  ASSERT_EQ(result.status, 0) << result.output;
+  EXPECT_THAT(result.output, HasSubstr("view 0 is recorded already"));
+  EXPECT_EQ(CountOccurrences(result.output, "turn the turntable to"), 1u) << result.output;
+  EXPECT_THAT(result.output, HasSubstr("stria calibrate-turntable --session BOARD"));
+  const std::string manifest = ReadFile(folder + "/scan/session.yaml");
+  EXPECT_THAT(manifest, HasSubstr("view: 1, timestamp_ns:"));
+  EXPECT_THAT(manifest, HasSubstr("turntable_deg: 190}"));
+  EXPECT_THAT(manifest, HasSubstr("status: complete"));
+}
+
 TEST(CliTest, PatternsWritesTheSequenceForAnyProjectorSize) {
   const std::string folder = MakeTestFolder() + "/patterns";
   const StriaRun result = RunStria("patterns --projector 912x1140 --out " + folder);
