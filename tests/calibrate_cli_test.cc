@@ -25,7 +25,8 @@ TEST(CalibrateCli, HelpListsTheFlagsOfBothPaths) {
                            "--loss-scale", "--fix-k3", "--fix-tangential", "--fix-principal-point", "--min-views",
                            "--dense", "--dense-samples", "--no-cross-validation", "--report", "--poses", "--seed",
                            "--noise", "--scale", "--supersampling", "--measure-response", "--latency-margin",
-                           "--record-out", "--overwrite"}) {
+                           "--record-out", "--overwrite", "--partial-poses", "--turntable", "--turntable-views",
+                           "--turntable-first-deg", "--turntable-step-deg"}) {
     EXPECT_NE(result.output.find(std::string("\n  ") + flag + " "), std::string::npos) << flag;
   }
 }

@@ -116,6 +116,8 @@ int RunCalibrate(int argc, char** argv) {
   flags.AddInt("poses", &args.sim.max_poses,
                "wizard: poses the simulated rig offers; without questions, poses captured");
   flags.AddInt("seed", &seed, "--rig sim: seed of the poses and the noise");
+  flags.AddInt("partial-poses", &args.sim.partial_poses,
+               "--rig sim: the last this many of the --poses leave part of the board out of view (ChArUco)");
   flags.AddDouble("noise", &args.sim.noise_sigma, "--rig sim: sensor noise, fraction of full scale");
   flags.AddDouble("scale", &args.sim.scale, "--rig sim: image scale of the default rig (1 = 1280x1024 camera)");
   flags.AddInt("supersampling", &args.sim.supersampling, "--rig sim: rays per pixel per axis");

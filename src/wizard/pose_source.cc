@@ -26,6 +26,8 @@ std::string SimPoseSourceOptions::Check() const {
   STRIA_CHECK_OPTION_GE(noise_sigma, 0.0);
   STRIA_CHECK_OPTION_GE(supersampling, 1);
   STRIA_CHECK_OPTION_GE(max_poses, 1);
+  STRIA_CHECK_OPTION(partial_poses >= 0 && partial_poses <= max_poses,
+                     "partial_poses = " + std::to_string(partial_poses) + "; must be in [0, max_poses]");
   STRIA_CHECK_OPTION_GE(margin_px, 0.0);
   const std::string violation = board.Check();
   if (!violation.empty()) return "board." + violation;
@@ -50,6 +52,7 @@ SimPoseSource::SimPoseSource(const SimPoseSourceOptions& options) : options_(opt
   poses.poses = options.max_poses;
   poses.seed = options.seed;
   poses.margin_px = options.margin_px;
+  poses.partial_poses = options.partial_poses;
   truth_ = RandomBoardPoses(rig_.rig, rig_.scene, poses);
   code_.projector_width = rig_.rig.projector.width;
   code_.projector_height = rig_.rig.projector.height;

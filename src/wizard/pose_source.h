@@ -54,6 +54,9 @@ struct SimPoseSourceOptions {
   int supersampling = 3;       // rays per pixel per axis
   ChessboardSpec board;        // inner corners and square size
   int max_poses = 40;          // Next() returns false after this many poses
+  // The last partial_poses of the max_poses leave part of the board out of the camera's image
+  // (BoardPoseOptions::partial_poses): a ChArUco board still counts there, a chessboard is "partly out of view".
+  int partial_poses = 0;
   uint64_t seed = 7;           // poses and noise
   double margin_px = 6;        // BoardPoseOptions::margin_px
 

@@ -292,7 +292,12 @@ std::string PoseFeedback::Text() const {
     out << "board NOT usable (" << BoardStatusName(check.detection.status) << "): " << check.reason << "\n";
   } else {
     out << "board found, " << check.projector_corners << " of " << check.detection.corners.size()
-        << " corners with a projector position\n";
+        << " corners with a projector position";
+    if (board_corners > static_cast<int>(check.detection.corners.size())) {
+      out << " (" << check.detection.corners.size() << " of the board's " << board_corners
+          << " in view: a partial view)";
+    }
+    out << "\n";
     out << "  residuals: camera homography RMS " << camera_homography_rms_px << " px, projector local fit RMS "
         << check.mean_homography_rms_px << " px\n";
     out << "  tilt:";
@@ -345,6 +350,7 @@ void CalibrationWizard::Check(const CapturedPose& pose, PoseFeedback* feedback) 
   PoseFeedback out;
   out.view = pose.view;
   out.label = pose.label;
+  out.board_corners = options_.board.NumCorners();
   const int white = FrameIndex(code, GrayFrame::Kind::kWhite);
   const int black = FrameIndex(code, GrayFrame::Kind::kBlack);
   STRIA_CHECK(white >= 0 && black >= 0 && static_cast<int>(pose.frames.size()) > std::max(white, black));

@@ -70,6 +70,7 @@ struct PoseFeedback {
   int view = 0;
   std::string label;
   PoseCheck check;                     // board found, projector corners, reason
+  int board_corners = 0;               // the board's inner corners (a partial ChArUco view detects fewer)
   ExposureCheck exposure;
   double camera_homography_rms_px = -1;  // board-plane homography fit to the camera corners (lens distortion and
                                          // corner noise); -1 when the board was not found

@@ -189,6 +189,30 @@ TEST(Wizard, StationSourceRecordsEachCapture) {
 // pose's tilt from the corners it saw (by their ids) and adds the seen part to the coverage. The tilt measures
 // against the same measure on the exact corners of the whole board (those of a partial view's unseen corners
 // included): within 0.02 (their scale: 0.06 counts as a tilt).
+// `stria calibrate --rig sim --partial-poses N`: the simulated rig's last N poses leave part of the board out of
+// the camera's image, the others show all of it.
+TEST(Wizard, SimulatedSourceOffersPartialPoses) {
+  SimPoseSourceOptions options;
+  options.board = ParseBoard("charuco:10x8:20:15:DICT_4X4_50", 0, "test");
+  options.max_poses = 4;
+  options.partial_poses = 2;
+  const SimPoseSource source(options);
+  ASSERT_EQ(source.truth().poses.size(), 4u);
+  for (int pose = 0; pose < 4; ++pose) {
+    int outside = 0;
+    for (const Eigen::Vector2d& c : source.truth().poses[static_cast<size_t>(pose)].camera_corners) {
+      outside += c.x() < 0 || c.y() < 0 || c.x() > source.CameraWidth() || c.y() > source.CameraHeight() ? 1 : 0;
+    }
+    if (pose < 2) {
+      EXPECT_EQ(outside, 0) << "pose " << pose;
+    } else {
+      EXPECT_GT(outside, 0) << "pose " << pose;
+    }
+  }
+  options.partial_poses = 5;
+  EXPECT_NE(options.Check().find("partial_poses = 5; must be in [0, max_poses]"), std::string::npos);
+}
+
 TEST(Wizard, CharucoPosesWholeAndPartialGiveTiltAndCoverage) {
   const RenderedBoards poses = MakeRenderedBoards(2, 5, 0.5, ParseBoard("charuco:10x8:20:15:DICT_4X4_50", 0, "test"), 1,
                                                   kSanitizedBuild ? 1 : 2);
@@ -223,7 +247,9 @@ TEST(Wizard, CharucoPosesWholeAndPartialGiveTiltAndCoverage) {
     ASSERT_TRUE(feedback.check.usable) << "pose " << view << ": " << feedback.check.reason;
     const int seen = static_cast<int>(feedback.check.detection.corners.size());
     if (view == 1) {
-      EXPECT_LT(seen, poses.board.NumCorners());  // the partial pose
+      EXPECT_LT(seen, poses.board.NumCorners());  // the partial pose, which the operator is told is one
+      EXPECT_NE(feedback.Text().find("of the board's 63 in view: a partial view"), std::string::npos)
+          << feedback.Text();
     }
     const std::vector<Eigen::Vector2d>& c = poses.truth.poses[static_cast<size_t>(view)].camera_corners;
     const Eigen::Vector2d tl = c[0], tr = c[static_cast<size_t>(cols - 1)];
