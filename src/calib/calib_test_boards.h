@@ -9,6 +9,7 @@
 #include <opencv2/core/mat.hpp>
 
 #include "calib/calibrate.h"
+#include "geometry/random_draw.h"
 #include "pattern/gray_code.h"
 #include "sim/board_session.h"
 #include "sim/sim_rig.h"
@@ -64,11 +65,8 @@ inline CalibrationData ObserveWithNoise(const SyntheticBoards& s, double noise_p
     ViewObservation view;
     view.view = static_cast<int>(v);
     for (size_t k = 0; k < s.truth.poses[v].camera_corners.size(); ++k) {
-      // Draws sequenced, y first (the order GCC gave the unsequenced arguments these were measured with).
-      const double camera_y = noise(rng), camera_x = noise(rng);
-      view.camera.push_back(s.truth.poses[v].camera_corners[k] + Eigen::Vector2d(camera_x, camera_y));
-      const double projector_y = noise(rng), projector_x = noise(rng);
-      view.projector.push_back(s.truth.poses[v].projector_corners[k] + Eigen::Vector2d(projector_x, projector_y));
+      view.camera.push_back(s.truth.poses[v].camera_corners[k] + DrawVector2(noise, rng));
+      view.projector.push_back(s.truth.poses[v].projector_corners[k] + DrawVector2(noise, rng));
       view.projector_valid.push_back(true);
     }
     std::uniform_real_distribution<double> along_x(0, (s.truth.cols - 1) * s.truth.square_mm);
@@ -76,10 +74,10 @@ inline CalibrationData ObserveWithNoise(const SyntheticBoards& s, double noise_p
     std::normal_distribution<double> dense_noise(0.0, dense_per_view > 0 ? dense_noise_px : 1.0);
     const Rigid3d& camera_from_board = s.truth.poses[v].camera_from_board;
     for (int i = 0; i < dense_per_view; ++i) {
-      const double board_y = along_y(rng), board_x = along_x(rng);  // sequenced, in GCC's order as above
+      // Sequenced (a call's arguments are evaluated in an unspecified order), y first as DrawVector2 draws.
+      const double board_y = along_y(rng), board_x = along_x(rng);
       const Eigen::Vector3d in_camera = camera_from_board * Eigen::Vector3d(board_x, board_y, 0);
-      const double error_y = dense_noise(rng), error_x = dense_noise(rng);
-      const Eigen::Vector2d dense_error(error_x, error_y);
+      const Eigen::Vector2d dense_error = DrawVector2(dense_noise, rng);
       Eigen::Vector2d camera, projector;
       if (!rig.camera.Project(in_camera, &camera) || !rig.projector.Project(rig.projector_from_camera * in_camera, &projector)) {
         continue;

@@ -10,6 +10,7 @@
 #include <gtest/gtest.h>
 
 #include "calib/calib_test_boards.h"
+#include "geometry/random_draw.h"
 #include "util/test_util.h"
 
 namespace stria {
@@ -30,10 +31,7 @@ TEST(Calibrate, GrossOutliersAndABadViewAreRejectedAndReported) {
     if (v == 2) view.camera[10] += Eigen::Vector2d(8, -6);    // gross errors
     if (v == 5) view.projector[30] += Eigen::Vector2d(-9, 4);
     if (v == 7) {
-      for (Eigen::Vector2d& p : view.projector) {  // a bad view; the draws sequenced, y first as GCC drew them
-        const double y = wide(rng), x = wide(rng);
-        p += Eigen::Vector2d(x, y);
-      }
+      for (Eigen::Vector2d& p : view.projector) p += DrawVector2(wide, rng);  // a bad view
     }
     data.AddView(view);
   }

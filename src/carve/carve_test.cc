@@ -15,6 +15,7 @@
 
 #include "carve/evaluate_model.h"
 #include "carve/projector_shadow.h"
+#include "geometry/random_draw.h"
 #include "geometry/turntable.h"
 #include "util/error.h"
 #include "util/test_util.h"
@@ -111,9 +112,7 @@ std::vector<Eigen::Vector3d> SphereSamples(double radius, int n) {
   std::normal_distribution<double> normal;
   std::vector<Eigen::Vector3d> samples;
   for (int i = 0; i < n; ++i) {
-    // Draws sequenced, last coordinate first (the order GCC gave the unsequenced arguments, as measured).
-    const double z = normal(rng), y = normal(rng), x = normal(rng);
-    samples.push_back(radius * Eigen::Vector3d(x, y, z).normalized());
+    samples.push_back(radius * DrawVector3(normal, rng).normalized());
   }
   return samples;
 }

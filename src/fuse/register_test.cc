@@ -16,6 +16,7 @@
 #include <gtest/gtest.h>
 
 #include "fuse/fuse_test_scene.h"
+#include "geometry/random_draw.h"
 #include "geometry/turntable.h"
 #include "util/error.h"
 #include "util/test_util.h"
@@ -111,15 +112,10 @@ TEST(RegisterTurntable, RecoversAPerturbedAxisAndAnglesAtLeastAsWellAsIcp) {
   std::mt19937_64& rng = TestRng();
   std::normal_distribution<double> normal(0.0, 1.0);
   const Eigen::Vector3d u = data.axis.direction.normalized();
-  // Draws sequenced, last coordinate first (the order GCC gave the unsequenced arguments these were measured with).
-  const auto draw = [&] {
-    const double z = normal(rng), y = normal(rng), x = normal(rng);
-    return Eigen::Vector3d(x, y, z);
-  };
-  const Eigen::Vector3d across = draw().cross(u).normalized();  // perpendicular to u
+  const Eigen::Vector3d across = DrawVector3(normal, rng).cross(u).normalized();  // perpendicular to u
   TurntableAxis perturbed;
   perturbed.direction = AxisAngle(across, kPi / 180) * u;
-  const Eigen::Vector3d shift = draw().cross(u).normalized();
+  const Eigen::Vector3d shift = DrawVector3(normal, rng).cross(u).normalized();
   perturbed.point_mm = data.axis.point_mm + shift;
   std::vector<Rigid3d> initial;
   for (size_t k = 0; k < data.truth.size(); ++k) {

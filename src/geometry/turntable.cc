@@ -3,6 +3,7 @@
 #include <cmath>
 #include <random>
 
+#include "geometry/random_draw.h"
 #include "util/error.h"
 
 namespace stria {
@@ -30,12 +31,7 @@ PerturbedTurntable PerturbTurntable(const TurntableAxis& axis, int views, double
   std::mt19937_64 rng(seed);
   std::normal_distribution<double> normal(0.0, 1.0);
   const Eigen::Vector3d u = axis.direction.normalized();
-  auto across = [&] {  // the draws sequenced, z first (a call's arguments are evaluated in an unspecified order)
-    const double z = normal(rng);
-    const double y = normal(rng);
-    const double x = normal(rng);
-    return Eigen::Vector3d(x, y, z).cross(u).normalized();
-  };
+  auto across = [&] { return DrawVector3(normal, rng).cross(u).normalized(); };
   result.axis.direction = AxisAngle(across(), deg * 3.14159265358979323846 / 180) * u;
   result.axis.point_mm = axis.point_mm + mm * across();
   for (size_t i = 1; i < result.angle_error_deg.size(); ++i) result.angle_error_deg[i] = normal(rng) > 0 ? deg : -deg;
