@@ -26,7 +26,7 @@ TEST(CalibrateCli, HelpListsTheFlagsOfBothPaths) {
                            "--dense", "--dense-samples", "--no-cross-validation", "--report", "--poses", "--seed",
                            "--noise", "--scale", "--supersampling", "--measure-response", "--latency-margin",
                            "--record-out", "--overwrite", "--partial-poses", "--turntable", "--turntable-views",
-                           "--turntable-first-deg", "--turntable-step-deg"}) {
+                           "--turntable-first-deg", "--turntable-step-deg", "--corners"}) {
     EXPECT_NE(result.output.find(std::string("\n  ") + flag + " "), std::string::npos) << flag;
   }
 }

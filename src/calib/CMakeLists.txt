@@ -5,6 +5,7 @@ stria_add_library(calib
   PUBLIC_LINK_LIBS stria_capture stria_decode stria_geometry stria_pattern stria_util opencv_core Eigen3::Eigen
   PRIVATE_LINK_LIBS opencv_imgproc opencv_calib3d opencv_aruco Ceres::ceres)
 
+stria_add_test(MODULE calib NAME board_detect_test SRCS board_detect_test.cc LINK_LIBS stria_calib stria_sim)
 stria_add_test(MODULE calib NAME calibrate_test SRCS calibrate_test.cc LINK_LIBS stria_calib stria_sim opencv_imgproc)
 stria_add_test(MODULE calib NAME calibrate_session_test SRCS calibrate_session_test.cc LINK_LIBS stria_calib stria_sim
                opencv_imgproc SLOW)

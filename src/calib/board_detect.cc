@@ -2,8 +2,10 @@
 
 #include <algorithm>
 #include <cmath>
+#include <limits>
 #include <sstream>
 
+#include <Eigen/Dense>
 #include <opencv2/calib3d.hpp>
 #include <opencv2/imgproc.hpp>
 
@@ -177,6 +179,9 @@ const char* BoardStatusName(BoardStatus status) {
 
 std::string BoardDetectOptions::Check() const {
   STRIA_CHECK_OPTION_GE(subpixel_half_window_px, 1);
+  STRIA_CHECK_OPTION_GT(saddle_radius_fraction, 0.0);
+  STRIA_CHECK_OPTION_LE(saddle_radius_fraction, 0.5);
+  STRIA_CHECK_OPTION_GE(saddle_max_radius_px, 3.0);
   STRIA_CHECK_OPTION_GE(min_sharpness, 0.0);
   STRIA_CHECK_OPTION_GE(border_fraction, 0.0);
   STRIA_CHECK_OPTION_GE(min_charuco_corners, 4);
@@ -229,8 +234,140 @@ BoardDetection DetectChessboard(const cv::Mat& image, const ChessboardSpec& boar
   if (first.x + first.y > last.x + last.y) std::reverse(corners.begin(), corners.end());
   for (const cv::Point2f& c : corners) detection.corners.emplace_back(c.x, c.y);
   for (int k = 0; k < board.NumCorners(); ++k) detection.ids.push_back(k);
+  if (options.refinement == CornerRefinement::kSaddleFit) {
+    const std::vector<Eigen::Vector2d> start = detection.corners;
+    const auto at = [&](int i, int j) { return start[static_cast<size_t>(j * board.cols + i)]; };
+    for (int j = 0; j < board.rows; ++j) {
+      for (int i = 0; i < board.cols; ++i) {
+        const size_t index = static_cast<size_t>(j * board.cols + i);
+        const Eigen::Vector2d c = start[index];
+        double nearest = std::numeric_limits<double>::infinity();
+        for (size_t m = 0; m < start.size(); ++m) {
+          if (m != index) nearest = std::min(nearest, (start[m] - c).norm());
+        }
+        const double radius = std::min(options.saddle_max_radius_px, options.saddle_radius_fraction * nearest);
+        const Eigen::Vector2d row_direction = at(std::min(i + 1, board.cols - 1), j) - at(std::max(i - 1, 0), j);
+        const Eigen::Vector2d column_direction = at(i, std::min(j + 1, board.rows - 1)) - at(i, std::max(j - 1, 0));
+        Eigen::Vector2d& refined = detection.corners[index];
+        if (radius < 3 || !FitSaddle(gray, c, row_direction, column_direction, radius, &refined)) {
+          ++detection.saddle_fallbacks;
+        }
+      }
+    }
+  }
   detection.status = BoardStatus::kFound;
   return detection;
+}
+
+bool FitSaddle(const cv::Mat& gray, const Eigen::Vector2d& start, const Eigen::Vector2d& row_direction,
+               const Eigen::Vector2d& column_direction, double radius_px, Eigen::Vector2d* corner) {
+  STRIA_CHECK_EQ(gray.type(), CV_8UC1);
+  STRIA_CHECK(radius_px > 0) << radius_px;
+  if (!start.allFinite() || !(row_direction.squaredNorm() > 0) || !(column_direction.squaredNorm() > 0)) return false;
+  struct Pixel {
+    double dx, dy, value;  // offset from `start`, px; intensity in [0, 1]
+  };
+  std::vector<Pixel> pixels;
+  const int x0 = std::max(0, static_cast<int>(std::floor(start.x() - radius_px)));
+  const int x1 = std::min(gray.cols - 1, static_cast<int>(std::ceil(start.x() + radius_px)));
+  const int y0 = std::max(0, static_cast<int>(std::floor(start.y() - radius_px)));
+  const int y1 = std::min(gray.rows - 1, static_cast<int>(std::ceil(start.y() + radius_px)));
+  for (int y = y0; y <= y1; ++y) {
+    for (int x = x0; x <= x1; ++x) {
+      const double dx = x - start.x(), dy = y - start.y();
+      if (dx * dx + dy * dy <= radius_px * radius_px) pixels.push_back({dx, dy, gray.at<uint8_t>(y, x) / 255.0});
+    }
+  }
+  constexpr int kParams = 9;  // cx, cy (from start), theta1, theta2, log blur, a, b, gx, gy
+  using Vector9 = Eigen::Matrix<double, kParams, 1>;
+  using Matrix9 = Eigen::Matrix<double, kParams, kParams>;
+  if (pixels.size() < 4 * kParams) return false;
+  Vector9 q = Vector9::Zero();
+  // An edge along the board's rows has the row direction: its angle is that direction's.
+  q(2) = std::atan2(row_direction.y(), row_direction.x());
+  q(3) = std::atan2(column_direction.y(), column_direction.x());
+  q(4) = std::log(0.5);
+  constexpr double kPixelAreaVariance = 1.0 / 12;  // px^2
+  const double kMinLogLensBlur = std::log(1e-3);     // px
+  const double two_over_root_pi = 2 / std::sqrt(M_PI);
+  // Residuals and (optionally) the Jacobian at q; returns the sum of squares.
+  const auto evaluate = [&](const Vector9& p, Eigen::MatrixXd* jacobian, Eigen::VectorXd* residuals) {
+    const double sin1 = std::sin(p(2)), cos1 = std::cos(p(2)), sin2 = std::sin(p(3)), cos2 = std::cos(p(3));
+    // The blur: the pixel's area (a box of variance 1/12 px^2, as a Gaussian) and the lens (exp(p(4)) px).
+    const double lens_variance = std::exp(2 * p(4));
+    const double variance = kPixelAreaVariance + lens_variance;
+    const double k = 1 / std::sqrt(2 * variance);
+    const double blur_derivative = lens_variance / variance;  // d z / d p(4) = -z lens_variance / variance
+    double cost = 0;
+    for (size_t n = 0; n < pixels.size(); ++n) {
+      const Pixel& px = pixels[n];
+      const double x = px.dx - p(0), y = px.dy - p(1);
+      const double z1 = (-sin1 * x + cos1 * y) * k, z2 = (-sin2 * x + cos2 * y) * k;
+      const double e1 = std::erf(z1), e2 = std::erf(z2);
+      const double saddle = e1 * e2;
+      const double gain = 1 + p(7) * px.dx + p(8) * px.dy;
+      const double albedo = p(5) + p(6) * saddle;
+      const double r = albedo * gain - px.value;
+      cost += r * r;
+      if (residuals != nullptr) (*residuals)(static_cast<Eigen::Index>(n)) = r;
+      if (jacobian == nullptr) continue;
+      const double d1 = two_over_root_pi * std::exp(-z1 * z1) * e2;  // d saddle / d z1
+      const double d2 = two_over_root_pi * std::exp(-z2 * z2) * e1;  // d saddle / d z2
+      const double b_gain = p(6) * gain;
+      auto row = jacobian->row(static_cast<Eigen::Index>(n));
+      row(0) = b_gain * k * (d1 * sin1 + d2 * sin2);
+      row(1) = b_gain * k * (-d1 * cos1 - d2 * cos2);
+      row(2) = b_gain * k * d1 * (-cos1 * x - sin1 * y);
+      row(3) = b_gain * k * d2 * (-cos2 * x - sin2 * y);
+      row(4) = -b_gain * (d1 * z1 + d2 * z2) * blur_derivative;
+      row(5) = gain;
+      row(6) = saddle * gain;
+      row(7) = albedo * px.dx;
+      row(8) = albedo * px.dy;
+    }
+    return cost;
+  };
+  // The mean and contrast for the starting geometry, by linear least squares (only a and b enter linearly).
+  {
+    Eigen::MatrixXd jacobian(static_cast<Eigen::Index>(pixels.size()), kParams);
+    Eigen::VectorXd residuals(static_cast<Eigen::Index>(pixels.size()));
+    evaluate(q, &jacobian, &residuals);  // with a = b = g = 0 the residuals are minus the pixel values
+    q.segment<2>(5) = jacobian.middleCols<2>(5).colPivHouseholderQr().solve(-residuals);
+  }
+  Eigen::MatrixXd jacobian(static_cast<Eigen::Index>(pixels.size()), kParams);
+  Eigen::VectorXd residuals(static_cast<Eigen::Index>(pixels.size()));
+  double cost = evaluate(q, &jacobian, &residuals);
+  double lambda = 1e-3;
+  bool converged = false;
+  for (int iteration = 0; iteration < 50 && !converged; ++iteration) {
+    const Matrix9 normal = jacobian.transpose() * jacobian;
+    const Vector9 gradient = jacobian.transpose() * residuals;
+    bool improved = false;
+    while (!improved && lambda < 1e8) {
+      Matrix9 damped = normal;
+      damped.diagonal() += lambda * normal.diagonal().cwiseMax(1e-12);
+      const Vector9 step = damped.ldlt().solve(-gradient);
+      if (!step.allFinite()) return false;
+      Vector9 trial = q + step;
+      trial(4) = std::max(trial(4), kMinLogLensBlur);  // a sharper lens than this is no different in the model
+      const double trial_cost = evaluate(trial, nullptr, nullptr);
+      if (trial_cost < cost) {
+        q = trial;
+        cost = evaluate(q, &jacobian, &residuals);
+        lambda = std::max(lambda / 10, 1e-9);
+        improved = true;
+        converged = step.head<2>().norm() < 1e-4;  // px
+      } else {
+        lambda *= 10;
+      }
+    }
+    if (!improved) converged = true;  // no step lowers the cost: at the minimum to numerical precision
+  }
+  const double blur = std::exp(q(4));
+  const bool plausible = converged && q.head<2>().norm() <= std::min(1.5, 0.25 * radius_px) && blur < 0.5 * radius_px && std::abs(q(6)) > 0.02 && std::abs(std::sin(q(2) - q(3))) > 0.2;
+  if (!plausible) return false;
+  *corner = start + q.head<2>();
+  return true;
 }
 
 BoardDetection DetectBoard(const cv::Mat& image, const ChessboardSpec& board, const BoardDetectOptions& options) {

@@ -50,8 +50,27 @@ ChessboardSpec ParseBoard(const std::string& text, double square_mm, const std::
 enum class BoardStatus { kFound, kNotFound, kPartlyOutOfView, kBlurred };
 const char* BoardStatusName(BoardStatus status);
 
+// How a chessboard's corners are refined after the search (ChArUco corners always use cv::cornerSubPix).
+enum class CornerRefinement {
+  kCornerSubPix,  // cv::cornerSubPix only (subpixel_half_window_px): the default
+  // cornerSubPix, then a blurred-saddle model fitted to the image around each corner by least squares (FitSaddle
+  // below). On the simulated rig's rendered boards 0.046 px RMS against the exact corners where cornerSubPix
+  // leaves 0.157 px; on the kamino session lower RMS and flatter boards (docs/calibration.md, "The camera
+  // corners"). Not yet the default: with it the wizard's 8-pose test session reports sigmas about 6 x smaller
+  // and one parameter lands at 3.2 of them (same page).
+  kSaddleFit,
+};
+
 struct BoardDetectOptions {
-  int subpixel_half_window_px = 5;  // cv::cornerSubPix window half-size, camera pixels
+  CornerRefinement refinement = CornerRefinement::kCornerSubPix;
+  // cv::cornerSubPix window half-size, camera pixels: the refinement of kCornerSubPix, the start of kSaddleFit and
+  // the ChArUco corners' upper limit.
+  int subpixel_half_window_px = 5;
+  // kSaddleFit: the pixels fitted lie within a circle of this fraction of the distance to the nearest other
+  // corner (so that no other edge enters it), at most saddle_max_radius_px; a corner whose circle would be
+  // smaller than 3 px keeps its cornerSubPix position.
+  double saddle_radius_fraction = 0.45;
+  double saddle_max_radius_px = 16;  // camera pixels
   // A board is "blurred" when it is not found and the image's edge sharpness (mean gradient magnitude on the
   // strongest 1 % of edges, divided by the image's contrast) is below this (a sharp step gives about 0.5).
   double min_sharpness = 0.08;
@@ -73,12 +92,15 @@ struct BoardDetection {
   // corners, ids 0..N-1; a ChArUco board the corners it saw, ascending ids (a partial view gives fewer).
   std::vector<int> ids;
   int markers = 0;                       // ChArUco: markers decoded
+  // kSaddleFit: corners whose fit failed (did not converge, moved more than 1.5 px or a quarter of its radius
+  // from the cornerSubPix start, or gave an implausible blur or contrast) and kept the cornerSubPix position.
+  int saddle_fallbacks = 0;
   double sharpness = 0;                  // the measure of BoardDetectOptions::min_sharpness
 };
 
 // Finds the board in `image` (CV_8UC1 or CV_16UC1; usually the all-white frame of a Gray sequence), with
 // cv::findChessboardCornersSB (then with CALIB_CB_EXHAUSTIVE) and, when that fails, cv::findChessboardCorners;
-// refines corners with cv::cornerSubPix. A blurred image (sharpness below min_sharpness) is reported as kBlurred
+// refines corners with cv::cornerSubPix and then (options.refinement = kSaddleFit) FitSaddle. A blurred image (sharpness below min_sharpness) is reported as kBlurred
 // without a search, even if a board could be found in it (its corners would be biased). Orders the corners so that the first lies in the image's upper left half (the board's
 // 180° ambiguity resolved by image position).
 BoardDetection DetectChessboard(const cv::Mat& image, const ChessboardSpec& board,
@@ -89,6 +111,19 @@ BoardDetection DetectChessboard(const cv::Mat& image, const ChessboardSpec& boar
 cv::Mat BoardImageTo8Bit(const cv::Mat& image);
 double EdgeSharpness(const cv::Mat& gray);
 double BrightBorderFraction(const cv::Mat& gray);
+
+// The saddle fit of CornerRefinement::kSaddleFit for one corner of a chessboard in `gray` (CV_8UC1). Model of
+// the pixels p within `radius_px` of `start` (pixel-centre convention):
+//   I(p) = (a + b erf(n1.(p - c) / (sqrt(2) s)) erf(n2.(p - c) / (sqrt(2) s))) (1 + g.(p - start)),
+// two straight edges through the corner c with unit normals n1, n2 (angles free, so any perspective view of the
+// corner fits), a Gaussian blur s (the lens and the pixel's area together), the squares' mean and contrast a, b,
+// and a linear illumination gradient g; fitted by Levenberg-Marquardt with analytic derivatives. `row_direction`
+// and `column_direction` (image vectors along the board's rows and columns at the corner, e.g. between its
+// neighbours) start the edge angles. Unlike cv::cornerSubPix, which interpolates the image and its gradients, it
+// compares the model with the pixels as they are, so it has no interpolation bias and no assumption that the
+// window is symmetric. Returns false (and leaves *corner alone) when the fit fails (see saddle_fallbacks).
+bool FitSaddle(const cv::Mat& gray, const Eigen::Vector2d& start, const Eigen::Vector2d& row_direction,
+               const Eigen::Vector2d& column_direction, double radius_px, Eigen::Vector2d* corner);
 
 // Either detector, by board.kind: DetectChessboard or DetectCharuco (calib/charuco_board.h).
 BoardDetection DetectBoard(const cv::Mat& image, const ChessboardSpec& board, const BoardDetectOptions& options = {});

@@ -377,6 +377,7 @@ void ProjectionUncertainty(State state, bool projector, const std::vector<int>& 
 std::string CalibrateOptions::Check() const {
   STRIA_CHECK_OPTION_GT(loss_scale_px, 0.0);
   STRIA_CHECK_OPTION_GT(outlier_sigmas, 0.0);
+  STRIA_CHECK_OPTION_GE(min_bad_view_outlier_px, 0.0);
   STRIA_CHECK_OPTION_GT(bad_view_factor, 1.0);
   STRIA_CHECK_OPTION_GE(min_bad_view_rms_px, 0.0);
   STRIA_CHECK_OPTION_GT(max_outlier_fraction, 0.0);
@@ -568,13 +569,13 @@ CalibrationResult CalibrationData::Solve(const CalibrateOptions& options, const 
     for (const Observation& obs : observations) {
       if (obs.view != v || obs.dense) continue;
       ++total;
-      rejected += !obs.inlier;
+      rejected += !obs.inlier && Residual(obs, corners, state).norm() > options.min_bad_view_outlier_px;
     }
     if (total > 0 && rejected > options.max_outlier_fraction * total) {
       setup.view_used[v] = false;
       std::ostringstream reason;
-      reason << "rejected: " << rejected << " of its " << total << " observations are outliers (more than "
-             << 100 * options.max_outlier_fraction << " %)";
+      reason << "rejected: " << rejected << " of its " << total << " observations are outliers of more than "
+             << options.min_bad_view_outlier_px << " px (more than " << 100 * options.max_outlier_fraction << " %)";
       result.views[v].used = false;
       result.views[v].reason = reason.str();
       ++result.views_rejected;

@@ -61,8 +61,12 @@ struct CalibrateOptions {
   // rejected as a whole.
   double bad_view_factor = 3.0;
   double min_bad_view_rms_px = 0.5;
-  // A view more than this fraction of whose observations are outliers is rejected as a whole (checked first).
+  // A view more than this fraction of whose observations are outliers longer than min_bad_view_outlier_px is
+  // rejected as a whole (checked first). The floor keeps a view whose corners are merely less precise than the
+  // rest (with saddle-fitted corners the camera's sigma can be 0.02 px, and 5 sigma 0.1 px) from being rejected
+  // as broken; its worst observations are still rejected one by one.
   double max_outlier_fraction = 0.2;
+  double min_bad_view_outlier_px = 0.25;  // px
   int min_views = 3;                 // usable views needed
   int min_projector_corners = 10;    // a view with fewer valid projector corners is not used for the projector
   int max_iterations = 200;          // Ceres iterations per solve

@@ -21,7 +21,8 @@ namespace stria {
 namespace {
 
 // The 20 rendered poses (seed 21: the rig scaled by 0.5, 1 % noise, supersampling 2, the 9x7 board of 20 mm),
-// each checked by ObservePose (the path of stria calibrate), rendered once for both tests of this file.
+// each checked by ObservePose (the path of stria calibrate) with the saddle-fitted camera corners
+// (CornerRefinement::kSaddleFit), rendered once for both tests of this file.
 struct RenderedSession {
   RenderedBoards poses;
   SessionCalibrationOptions options;
@@ -32,6 +33,7 @@ struct RenderedSession {
 const RenderedSession& TwentyRenderedPoses() {
   static const RenderedSession session = [] {
     RenderedSession s;
+    s.options.detect.refinement = CornerRefinement::kSaddleFit;  // the saddle-fitted camera corners
     s.poses = MakeRenderedBoards(20, 21);
     const RigCalibration& rig = s.poses.rig_options.rig;
     s.data = CalibrationData(s.poses.board, rig.camera.width, rig.camera.height, rig.projector.width,
@@ -72,8 +74,10 @@ TEST(CalibrateSession, RenderedTwentyPosesWithOnePercentNoise) {
   const double projector_rms = std::sqrt(projector_sum / projector_count);
   std::cout << "corner error vs truth (2-D RMS): camera " << camera_rms << " px, projector " << projector_rms
             << " px over " << projector_count << " corners\n";
-  EXPECT_LT(camera_rms, 0.25);  // measured 0.157 (cornerSubPix on the rendered white frame)
-  EXPECT_LT(projector_rms, 0.2);  // measured 0.119 (local homographies of sub-pixel codes)
+  // Measured 0.046 px (saddle fit; cornerSubPix alone 0.157) and 0.035 px (local homographies of sub-pixel codes
+  // at the saddle-fitted corners; at cornerSubPix's 0.119: the camera corner's error carries into the projector's).
+  EXPECT_LT(camera_rms, 0.07);
+  EXPECT_LT(projector_rms, 0.06);
 
   const CalibrationResult result = data.Solve(options.calibrate);
   ASSERT_TRUE(result.ok) << result.failure;
@@ -129,9 +133,9 @@ TEST(CalibrateSession, RenderedTwentyPosesWithOnePercentNoise) {
       (d.projector_from_camera.translation - rig.projector_from_camera.translation).norm();
   std::cout << "projector_from_camera error: corners " << rotation_error_deg << " deg, " << translation_error_mm
             << " mm; dense " << dense_rotation_error_deg << " deg, " << dense_translation_error_mm << " mm\n";
-  // With the dense samples this pose set meets the bounds (measured: principal points within 0.40 px,
-  // 0.014 deg and 0.046 mm), asserted here; their sigmas are 0.26-0.41 px, so for the principal points this is a
-  // statement about these deterministic poses and noise draws (about 1.5 sigma), not a 3-sigma bound.
+  // With the dense samples this pose set meets the bounds (measured: principal points within 0.08 px,
+  // 0.0035 deg and 0.034 mm; with cornerSubPix corners 0.40 px, 0.014 deg, 0.046 mm), asserted here; their sigmas
+  // are 0.09-0.13 px, so this is a statement about these deterministic poses and noise draws, not a 3-sigma bound.
   for (int i = 0; i < 2; ++i) {
     EXPECT_LT(std::abs(dense_camera[i] / true_camera[i] - 1), 1e-3);
     EXPECT_LT(std::abs(dense_projector[i] / true_projector[i] - 1), 1e-3);
@@ -147,16 +151,18 @@ TEST(CalibrateSession, RenderedTwentyPosesWithOnePercentNoise) {
   EXPECT_LT(d.rms_stereo_px, 0.2);
 }
 
-// The plane check through the full decode path: the 20 rendered poses above (board found by
-// cornerSubPix, projector corners from local homographies of the decoded codes, dense samples decoded on the
+// The plane check through the full decode path: the 20 rendered poses above (board found, corners
+// saddle-fitted, projector corners from local homographies of the decoded codes, dense samples decoded on the
 // white squares), calibrated by Stria with the dense plane-constrained samples and the four-coefficient model of
 // the true lenses (k3 fixed); the default plane scene rendered and decoded once (calib_test_plane.h) and
 // triangulated with the recovered and with the true calibration. Asserted: plane-fit RMS within 10 % of the true
 // calibration's, and every free parameter within 3 reported sigmas of the truth. The same poses with the corners
 // alone are printed beside it (not asserted: several times the true calibration's RMS). This checks these
-// deterministic poses, not a property of every 20-pose set: other pose sets give 1.19-1.79 x, and these poses with
-// a cornerSubPix half window of 9 give 1.44 x (docs/calibration.md: the detected camera corners' errors limit it),
-// so a change of the corner detector or the renderer can move the ratio past 1.1 without the solver regressing.
+// deterministic poses, not a property of every 20-pose set: of 9 pose configurations measured, 5 are within 1.1
+// (1.015-1.089), the others 1.100-1.37 x (docs/calibration.md, "The camera corners": the renderer's sampling of
+// edges parallel to the pixel grid limits it); with cornerSubPix corners these poses gave 1.014 x and the others
+// up to 1.79 x. A change of the corner detector or the renderer can move the ratio past 1.1 without the solver
+// regressing (here the margin is 1 %).
 TEST(CalibrateSession, PlaneScannedWithTheRenderedCalibrationWithinTenPercent) {
   const RenderedSession& session = TwentyRenderedPoses();
   ASSERT_EQ(session.data.NumViews(), 20);
@@ -184,9 +190,9 @@ TEST(CalibrateSession, PlaneScannedWithTheRenderedCalibrationWithinTenPercent) {
   };
   const auto [result, fit] = solve(true, true);
   ASSERT_TRUE(result.ok);
-  EXPECT_LT(fit.rms_mm, 1.1 * truth.rms_mm);  // measured 1.014 x
+  EXPECT_LT(fit.rms_mm, 1.1 * truth.rms_mm);  // measured 1.089 x
 
-  // 3 sigmas (measured: at most 1.55 sigma, camera fy).
+  // 3 sigmas (measured: at most 1.12 sigma, camera fx).
   const RigCalibration& c = result.calibration;
   const auto camera = c.camera.Params(), true_camera = rig.camera.Params();
   const auto projector = c.projector.Params(), true_projector = rig.projector.Params();
@@ -215,7 +221,8 @@ TEST(CalibrateSession, PlaneScannedWithTheRenderedCalibrationWithinTenPercent) {
     EXPECT_LT(std::abs(rotation_error_deg(i)), 3 * result.rotation_sigma_deg(i));
     EXPECT_LT(std::abs(translation_error(i)), 3 * result.translation_sigma_mm(i));
   }
-  // For the record (not asserted): the corners alone, with k3 fixed and free (measured 2.66 x and 21.8 x).
+  // For the record (not asserted): the corners alone, with k3 fixed and free (measured 1.076 x and 3.61 x; with
+  // cornerSubPix corners 2.71 x and 21.9 x).
   solve(false, true);
   solve(false, false);
 }

@@ -56,6 +56,9 @@ TEST(KaminoCalibration, FivePosesCalibrateAndBeatTheUpstreamRms) {
   board.rows = 7;
   board.square_mm = 32.75;  // uncertain (SOURCE.md); reported with 32.75 as the issue asks
   SessionCalibrationOptions options;
+  // The saddle-fitted camera corners (measured with cornerSubPix's alone: RMS camera 0.187, projector 0.126, stereo
+  // 0.160 px, mean robust flatness 0.170 mm; with the saddle fit 0.166, 0.118, 0.144 px and 0.166 mm).
+  options.detect.refinement = CornerRefinement::kSaddleFit;
   CalibrationData calibration(board, 1280, 1024, 1024, 768);
   std::vector<CodeMap> codes;
   for (int pose = 0; pose < 5; ++pose) {
