@@ -769,29 +769,32 @@ std::vector<double> PointToMeshDistances(const std::vector<Eigen::Vector3d>& poi
   tree.setInputCloud(ToPclXyz(centroids));
   std::vector<double> distances(points.size());
   constexpr int kCandidates = 24;
-#pragma omp parallel for schedule(dynamic, 256)
-  for (int64_t n = 0; n < static_cast<int64_t>(points.size()); ++n) {
-    std::vector<int> index;
+#pragma omp parallel
+  {
+    std::vector<int> index;  // per thread, reused by its queries (an allocation per query cost most under ASan)
     std::vector<float> dist2;
-    const Eigen::Vector3f q = points[n].cast<float>();
-    const pcl::PointXYZ query(q.x(), q.y(), q.z());
-    tree.nearestKSearch(query, kCandidates, index, dist2);
-    // Any triangle holding a point nearer than d has its centroid within d + max_edge: search that far.
-    double best = std::numeric_limits<double>::infinity();
-    auto test = [&](const std::vector<int>& candidates) {
-      for (int f : candidates) {
-        const Eigen::Vector3i& face = mesh.faces[f];
-        const Eigen::Vector3d closest = ClosestPointOnTriangle(points[n], mesh.vertices[face(0)],
-                                                               mesh.vertices[face(1)], mesh.vertices[face(2)]);
-        best = std::min(best, (closest - points[n]).norm());
-      }
-    };
-    test(index);
-    if (!dist2.empty() && std::sqrt(static_cast<double>(dist2.back())) < best + max_edge) {
-      tree.radiusSearch(query, best + max_edge, index, dist2);
+#pragma omp for schedule(dynamic, 256)
+    for (int64_t n = 0; n < static_cast<int64_t>(points.size()); ++n) {
+      const Eigen::Vector3f q = points[n].cast<float>();
+      const pcl::PointXYZ query(q.x(), q.y(), q.z());
+      tree.nearestKSearch(query, kCandidates, index, dist2);
+      // Any triangle holding a point nearer than d has its centroid within d + max_edge: search that far.
+      double best = std::numeric_limits<double>::infinity();
+      auto test = [&](const std::vector<int>& candidates) {
+        for (int f : candidates) {
+          const Eigen::Vector3i& face = mesh.faces[f];
+          const Eigen::Vector3d closest = ClosestPointOnTriangle(points[n], mesh.vertices[face(0)],
+                                                                 mesh.vertices[face(1)], mesh.vertices[face(2)]);
+          best = std::min(best, (closest - points[n]).norm());
+        }
+      };
       test(index);
+      if (!dist2.empty() && std::sqrt(static_cast<double>(dist2.back())) < best + max_edge) {
+        tree.radiusSearch(query, best + max_edge, index, dist2);
+        test(index);
+      }
+      distances[n] = best;
     }
-    distances[n] = best;
   }
   return distances;
 }

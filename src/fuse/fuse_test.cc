@@ -10,6 +10,7 @@
 #include <gtest/gtest.h>
 
 #include "fuse/fuse_test_scene.h"
+#include "geometry/random_draw.h"
 #include "util/file_util.h"
 #include "util/test_util.h"
 
@@ -137,8 +138,7 @@ TEST(VoxelDownsample, FineLeafOnLargeCloudStillThins) {
   std::set<std::tuple<int64_t, int64_t, int64_t>> cells;
   for (int n = 0; n < 20000; ++n) {
     // Pairs of points in the same cell, so thinning must halve the count.
-    const float z = uniform(rng), y = uniform(rng), x = uniform(rng);  // sequenced (call arguments are not), GCC's order
-    const Eigen::Vector3f p(x, y, z);
+    const Eigen::Vector3f p = DrawVector3(uniform, rng);
     const Eigen::Vector3f base = ((p / static_cast<float>(leaf)).array().floor() + 0.25f).matrix() *
                                  static_cast<float>(leaf);
     for (float offset : {0.0f, 0.5f * static_cast<float>(leaf)}) {

@@ -3,7 +3,7 @@
 #include <algorithm>
 #include <cstring>
 #include <numeric>
-#include <unordered_map>
+#include <utility>
 #include <vector>
 
 #include "util/error.h"
@@ -36,83 +36,105 @@ void AppendFloat32(double value, std::string* bytes) {
 }  // namespace
 
 MeshTopology CheckMeshTopology(const TriangleMesh& mesh) {
+  // Sorted arrays instead of hash maps (the edges of a fused mesh are millions: the maps' allocations cost most of
+  // the check, many times over under the sanitizers).
   MeshTopology topology;
   const int num_vertices = static_cast<int>(mesh.vertices.size());
   topology.faces = static_cast<int64_t>(mesh.faces.size());
-  // Per undirected edge: how many faces use it, and the sum of directions (+1 for lo->hi, -1 for hi->lo).
-  struct EdgeUse {
-    int count = 0;
-    int direction = 0;
+  auto degenerate = [](const Eigen::Vector3i& face) {
+    return face(0) == face(1) || face(1) == face(2) || face(0) == face(2);
   };
-  std::unordered_map<uint64_t, EdgeUse> edges;
-  edges.reserve(mesh.faces.size() * 2);
-  std::vector<int> parent(mesh.faces.size());
-  std::iota(parent.begin(), parent.end(), 0);
-  std::unordered_map<uint64_t, int> first_face_of_edge;
-  first_face_of_edge.reserve(mesh.faces.size() * 2);
+  // One entry per face side: its undirected edge, its face and its direction (+1 for lo->hi, -1 for hi->lo).
+  struct Side {
+    uint64_t key;
+    int face;
+    int direction;
+  };
+  std::vector<Side> sides;
+  sides.reserve(mesh.faces.size() * 3);
   for (size_t f = 0; f < mesh.faces.size(); ++f) {
     const Eigen::Vector3i& face = mesh.faces[f];
     for (int k = 0; k < 3; ++k) {
       STRIA_CHECK(face(k) >= 0 && face(k) < num_vertices) << "face index " << face(k) << " of " << num_vertices;
     }
-    if (face(0) == face(1) || face(1) == face(2) || face(0) == face(2)) {
+    if (degenerate(face)) {
       ++topology.degenerate_faces;
       continue;
     }
     for (int k = 0; k < 3; ++k) {
       const int a = face(k), b = face((k + 1) % 3);
-      const uint64_t key = EdgeKey(a, b);
-      EdgeUse& use = edges[key];
-      ++use.count;
-      use.direction += a < b ? 1 : -1;
-      auto [it, inserted] = first_face_of_edge.emplace(key, static_cast<int>(f));
-      if (!inserted) {
-        const int ra = Find(&parent, it->second), rb = Find(&parent, static_cast<int>(f));
-        if (ra != rb) parent[ra] = rb;
-      }
+      sides.push_back(Side{EdgeKey(a, b), static_cast<int>(f), a < b ? 1 : -1});
     }
   }
-  topology.edges = static_cast<int64_t>(edges.size());
-  for (const auto& [key, use] : edges) {
-    if (use.count == 1) ++topology.boundary_edges;
-    if (use.count > 2) ++topology.non_manifold_edges;
-    if (use.count == 2 && use.direction != 0) ++topology.misoriented_edges;
+  std::sort(sides.begin(), sides.end(), [](const Side& x, const Side& y) {
+    return x.key != y.key ? x.key < y.key : x.face < y.face;
+  });
+  // Faces sharing an edge are one component.
+  std::vector<int> parent(mesh.faces.size());
+  std::iota(parent.begin(), parent.end(), 0);
+  for (size_t begin = 0; begin < sides.size();) {
+    size_t end = begin + 1;
+    int direction = sides[begin].direction;
+    while (end < sides.size() && sides[end].key == sides[begin].key) {
+      direction += sides[end].direction;
+      const int ra = Find(&parent, sides[begin].face), rb = Find(&parent, sides[end].face);
+      if (ra != rb) parent[ra] = rb;
+      ++end;
+    }
+    const size_t count = end - begin;
+    ++topology.edges;
+    if (count == 1) ++topology.boundary_edges;
+    if (count > 2) ++topology.non_manifold_edges;
+    if (count == 2 && direction != 0) ++topology.misoriented_edges;
+    begin = end;
   }
+  sides = {};
   std::vector<char> used(mesh.vertices.size(), 0);
+  // The faces around each vertex (compressed rows, in face order).
+  std::vector<int> first(mesh.vertices.size() + 1, 0);
   for (size_t f = 0; f < mesh.faces.size(); ++f) {
     const Eigen::Vector3i& face = mesh.faces[f];
-    if (face(0) == face(1) || face(1) == face(2) || face(0) == face(2)) continue;
+    if (degenerate(face)) continue;
     if (Find(&parent, static_cast<int>(f)) == static_cast<int>(f)) ++topology.components;
-    for (int k = 0; k < 3; ++k) used[face(k)] = 1;
+    for (int k = 0; k < 3; ++k) {
+      used[face(k)] = 1;
+      ++first[face(k) + 1];
+    }
+  }
+  std::partial_sum(first.begin(), first.end(), first.begin());
+  std::vector<int> around(static_cast<size_t>(first.back()));
+  {
+    std::vector<int> fill(first.begin(), first.end() - 1);
+    for (size_t f = 0; f < mesh.faces.size(); ++f) {
+      const Eigen::Vector3i& face = mesh.faces[f];
+      if (degenerate(face)) continue;
+      for (int k = 0; k < 3; ++k) around[fill[face(k)]++] = static_cast<int>(f);
+    }
   }
   // Vertex fans: the faces around a vertex, linked through the edges they share at that vertex, must form one
   // group (a single fan); two cones touching at a vertex form two.
-  std::vector<std::vector<int>> faces_of_vertex(mesh.vertices.size());
-  for (size_t f = 0; f < mesh.faces.size(); ++f) {
-    const Eigen::Vector3i& face = mesh.faces[f];
-    if (face(0) == face(1) || face(1) == face(2) || face(0) == face(2)) continue;
-    for (int k = 0; k < 3; ++k) faces_of_vertex[face(k)].push_back(static_cast<int>(f));
-  }
-  for (size_t v = 0; v < mesh.vertices.size(); ++v) {
-    const std::vector<int>& around = faces_of_vertex[v];
-    if (around.size() < 2) continue;
-    // Union the faces around v that share a second vertex.
-    std::vector<int> local(around.size());
+  std::vector<int> local;
+  std::vector<std::pair<int, int>> by_other;  // (the face's other vertex, the face's place around v)
+  for (int v = 0; v < num_vertices; ++v) {
+    const int count = first[v + 1] - first[v];
+    if (count < 2) continue;
+    local.resize(count);
     std::iota(local.begin(), local.end(), 0);
-    std::unordered_map<int, int> by_other;
-    for (size_t i = 0; i < around.size(); ++i) {
-      const Eigen::Vector3i& face = mesh.faces[around[i]];
+    by_other.clear();
+    for (int i = 0; i < count; ++i) {
+      const Eigen::Vector3i& face = mesh.faces[around[first[v] + i]];
       for (int k = 0; k < 3; ++k) {
-        if (face(k) == static_cast<int>(v)) continue;
-        auto [it, inserted] = by_other.emplace(face(k), static_cast<int>(i));
-        if (!inserted) {
-          const int ra = Find(&local, it->second), rb = Find(&local, static_cast<int>(i));
-          if (ra != rb) local[ra] = rb;
-        }
+        if (face(k) != v) by_other.emplace_back(face(k), i);
       }
     }
+    std::sort(by_other.begin(), by_other.end());
+    for (size_t n = 1; n < by_other.size(); ++n) {
+      if (by_other[n].first != by_other[n - 1].first) continue;
+      const int ra = Find(&local, by_other[n - 1].second), rb = Find(&local, by_other[n].second);
+      if (ra != rb) local[ra] = rb;
+    }
     int groups = 0;
-    for (size_t i = 0; i < local.size(); ++i) groups += Find(&local, static_cast<int>(i)) == static_cast<int>(i);
+    for (int i = 0; i < count; ++i) groups += Find(&local, i) == i;
     if (groups > 1) ++topology.non_manifold_vertices;
   }
   const int64_t used_vertices = std::count(used.begin(), used.end(), 1);

@@ -95,9 +95,12 @@ double BoxEntry(const PreparedRay& ray, const double (&box)[2][3], double t_min,
   return t_near <= t_far ? t_near : std::numeric_limits<double>::infinity();
 }
 
+// Scalar code in the build's inner loops: the same values as Eigen's cwiseMin/cwiseMax, which the sanitizer
+// builds do not inline (Bin::Grow and HalfArea were 1.8 % of pipeline/fuse_scan_test's CPU time there, self).
 double HalfArea(const Eigen::Vector3d& lower, const Eigen::Vector3d& upper) {
-  const Eigen::Vector3d extent = (upper - lower).cwiseMax(0.0);
-  return extent.x() * extent.y() + extent.y() * extent.z() + extent.z() * extent.x();
+  const double ex = std::max(upper[0] - lower[0], 0.0), ey = std::max(upper[1] - lower[1], 0.0),
+               ez = std::max(upper[2] - lower[2], 0.0);
+  return ex * ey + ey * ez + ez * ex;
 }
 
 int BinIndex(double coordinate, double lower, double scale) {
@@ -109,8 +112,10 @@ struct Bin {
   Eigen::Vector3d upper = Eigen::Vector3d::Constant(-std::numeric_limits<double>::infinity());
   int count = 0;
   void Grow(const Eigen::Vector3d& box_lower, const Eigen::Vector3d& box_upper) {
-    lower = lower.cwiseMin(box_lower);
-    upper = upper.cwiseMax(box_upper);
+    for (int i = 0; i < 3; ++i) {
+      lower[i] = std::min(lower[i], box_lower[i]);
+      upper[i] = std::max(upper[i], box_upper[i]);
+    }
   }
 };
 

@@ -5,6 +5,7 @@
 #include <filesystem>
 #include <limits>
 #include <memory>
+#include <mutex>
 
 #include "geometry/rigid3.h"
 #include "geometry/turntable.h"
@@ -189,8 +190,7 @@ void AddMesh(const SimSceneOptions& options, Scene* scene) {
   mesh.Transform(Rigid3d(Eigen::Matrix3d::Identity(), -center));
   mesh.Scale(scale);
   mesh.Transform(Rigid3d(Eigen::Matrix3d::Identity(), Eigen::Vector3d(0, 0, options.distance_mm)));
-  scene->mesh = std::move(mesh);
-  scene->mesh_bvh = Bvh(scene->mesh);
+  scene->mesh = std::move(mesh);  // its hierarchy is built in BuildScene, once the scene is complete
   scene->mesh_surface_id = 1;
   scene->mesh_albedo = options.albedo;
 }
@@ -202,18 +202,15 @@ int NextSurfaceId(const Scene& scene) {
   return id + 1;
 }
 
-// Turns the object about the turntable axis and puts it on the turntable's disc.
-void AddTurntable(const SimSceneOptions& options, Scene* scene) {
+// Turns the object about the turntable axis and puts it on the turntable's disc. Returns the turn (camera frame).
+Rigid3d AddTurntable(const SimSceneOptions& options, Scene* scene) {
   const Eigen::Vector3d& point = options.turntable_point_mm;
   const Eigen::Vector3d axis = options.turntable_axis.normalized();
   const Eigen::Matrix3d rotation = AxisAngle(axis, options.turntable_deg * kDegToRad);
   const Rigid3d turned(rotation, point - rotation * point);
   for (SceneFace& face : scene->faces) face = TransformFace(face, turned);
   for (SceneSphere& sphere : scene->spheres) sphere.center = turned * sphere.center;
-  if (!scene->mesh.faces.empty()) {
-    scene->mesh.Transform(turned);
-    scene->mesh_bvh = Bvh(scene->mesh);
-  }
+  if (!scene->mesh.faces.empty()) scene->mesh.Transform(turned);
   // The disc: at the object's lowest point along the axis, wide enough to stand on.
   double lowest = std::numeric_limits<double>::infinity();
   double radius = 0;
@@ -237,6 +234,23 @@ void AddTurntable(const SimSceneOptions& options, Scene* scene) {
                       Eigen::Vector3d(1.3 * radius * std::cos(angle), 1.3 * radius * std::sin(angle), lowest));
   }
   scene->faces.push_back(MakeFace(corners, NextSurfaceId(*scene), options.turntable_albedo));
+  return turned;
+}
+
+// The hierarchy over `mesh`, shared with the previous call when its mesh was the same (exactly equal vertices and
+// faces): a turntable scan builds one SimRig per view from the same object mesh (under the sanitizers the builds
+// were 14 % of pipeline/fuse_scan_test's CPU time; docs/fusion.md). The last mesh and hierarchy stay in memory
+// until the process ends (about 10 MB for the bunny).
+std::shared_ptr<const Bvh> SharedBvh(const TriangleMesh& mesh) {
+  static std::mutex mutex;
+  static TriangleMesh last_mesh;
+  static std::shared_ptr<const Bvh> last_bvh;
+  const std::lock_guard<std::mutex> lock(mutex);
+  if (!last_bvh || last_mesh.vertices != mesh.vertices || last_mesh.faces != mesh.faces) {
+    last_bvh = std::make_shared<const Bvh>(mesh);
+    last_mesh = mesh;
+  }
+  return last_bvh;
 }
 
 void AddBackdrop(const SimSceneOptions& options, Scene* scene) {
@@ -388,9 +402,17 @@ std::optional<SceneHit> Scene::Intersect(const Ray& ray, double t_min, double t_
     const Eigen::Vector3d point = ray.origin + *t * ray.direction;
     best = SceneHit{*t, point, (point - sphere.center).normalized(), sphere.surface_id, sphere.albedo};
   }
-  if (const std::optional<TriangleHit> hit = mesh_bvh.Intersect(ray, t_min, closest)) {
-    best = SceneHit{hit->t, ray.origin + hit->t * ray.direction, mesh_bvh.FaceNormal(hit->triangle),
-                    mesh_surface_id, mesh_albedo};
+  if (mesh_bvh) {
+    // A rigid map keeps the ray's parameter t, so the hit's t and point are the same in both frames.
+    const Ray local =
+        mesh_bvh_moved ? Ray{mesh_bvh_from_scene * ray.origin, mesh_bvh_from_scene.rotation * ray.direction} : ray;
+    if (const std::optional<TriangleHit> hit = mesh_bvh->Intersect(local, t_min, closest)) {
+      const Eigen::Vector3d normal = mesh_bvh_moved
+                                         ? Eigen::Vector3d(mesh_bvh_from_scene.rotation.transpose() *
+                                                           mesh_bvh->FaceNormal(hit->triangle))
+                                         : mesh_bvh->FaceNormal(hit->triangle);
+      best = SceneHit{hit->t, ray.origin + hit->t * ray.direction, normal, mesh_surface_id, mesh_albedo};
+    }
   }
   if (best && best->normal.dot(ray.direction) > 0) best->normal = -best->normal;
   return best;
@@ -403,7 +425,10 @@ bool Scene::Occluded(const Ray& ray, double t_min, double t_max) const {
   for (const SceneSphere& sphere : spheres) {
     if (IntersectSphere(sphere, ray, t_min, t_max)) return true;
   }
-  return mesh_bvh.Occluded(ray, t_min, t_max);
+  if (!mesh_bvh) return false;
+  if (!mesh_bvh_moved) return mesh_bvh->Occluded(ray, t_min, t_max);
+  return mesh_bvh->Occluded(Ray{mesh_bvh_from_scene * ray.origin, mesh_bvh_from_scene.rotation * ray.direction},
+                            t_min, t_max);
 }
 
 std::vector<ScenePrimitive> Scene::Primitives() const {
@@ -475,15 +500,29 @@ Scene BuildScene(const SimSceneOptions& options) {
   }
   const bool object = name == "sphere" || name == "box" || name == "bunny" || name == "mesh";
   if (name == "bar") AddBackdrop(options, &scene);  // an occluder needs something to occlude
-  if (object && options.turntable) AddTurntable(options, &scene);
+  // The hierarchy is built over the mesh before the turntable turns it (the same in every view) and the rays are
+  // carried into that frame: the hits differ from a hierarchy over the turned mesh only in the last bits of
+  // t and the normal (the triangles' coordinates are rounded in another frame).
+  TriangleMesh unturned_mesh;
+  if (object && options.turntable && !options.object_hidden) unturned_mesh = scene.mesh;
+  Rigid3d turned;
+  if (object && options.turntable) turned = AddTurntable(options, &scene);
   if (object && options.turntable && options.object_hidden) {  // keep only the disc (the last face)
     const SceneFace disc = scene.faces.back();
     scene.faces.assign(1, disc);
     scene.spheres.clear();
     scene.mesh = TriangleMesh();
-    scene.mesh_bvh = Bvh();
   }
   if (object && options.backdrop) AddBackdrop(options, &scene);
+  if (!scene.mesh.faces.empty()) {
+    if (object && options.turntable) {
+      scene.mesh_bvh = SharedBvh(unturned_mesh);
+      scene.mesh_bvh_from_scene = Inverse(turned);
+      scene.mesh_bvh_moved = true;
+    } else {
+      scene.mesh_bvh = SharedBvh(scene.mesh);
+    }
+  }
   return scene;
 }
 

@@ -3,6 +3,7 @@
 #pragma once
 
 #include <functional>
+#include <memory>
 #include <optional>
 #include <string>
 #include <vector>
@@ -10,6 +11,7 @@
 #include <Eigen/Core>
 
 #include "geometry/mesh.h"
+#include "geometry/rigid3.h"
 #include "sim/bvh.h"
 #include "sim/ground_truth.h"
 #include "sim/sim_rig.h"
@@ -66,7 +68,12 @@ class Scene {
   std::vector<SceneFace> faces;
   std::vector<SceneSphere> spheres;
   TriangleMesh mesh;  // the triangle part of the scene (bunny or mesh), camera frame
-  Bvh mesh_bvh;       // over `mesh`
+  // The hierarchy over `mesh` in the frame mesh_bvh_from_scene maps the camera frame to (the object's frame before
+  // the turntable turned it): rays are carried into that frame, so the views of a turntable scan share one
+  // hierarchy (BuildScene keeps the last one built and reuses it for an equal mesh). Null without a mesh.
+  std::shared_ptr<const Bvh> mesh_bvh;
+  bool mesh_bvh_moved = false;   // false: mesh_bvh_from_scene is the identity and rays are used as they are
+  Rigid3d mesh_bvh_from_scene;
   int mesh_surface_id = 0;
   double mesh_albedo = 1;
   int backdrop_surface_id = 0;  // the backdrop's surface id, 0 without a backdrop

@@ -3,6 +3,8 @@
 #include "sim/turntable.h"
 
 #include <cmath>
+#include <cstdio>
+#include <memory>
 #include <string>
 
 #include <gmock/gmock.h>
@@ -13,6 +15,7 @@
 #include "geometry/rigid3.h"
 #include "pattern/gray_code.h"
 #include "sim/bvh.h"
+#include "sim/scenes.h"
 #include "util/file_util.h"
 #include "util/test_util.h"
 
@@ -107,6 +110,52 @@ TEST(SimulateTurntableSession, ViewsSeeTheObjectMeshMovedByTheirPose) {
     EXPECT_LT(worst_object, kDepthTolMm) << "view " << k;
     EXPECT_LT(worst_plate, kDepthTolMm) << "view " << k;
   }
+}
+
+// The views of a turntable share one hierarchy over the unturned mesh and carry the rays into its frame; the hits
+// are those of a hierarchy built over the turned mesh, but for the last bits of t and of the normal.
+TEST(BuildScene, TurntableViewsShareTheHierarchyAndHitTheSame) {
+  SimSceneOptions options;
+  options.name = "bunny";
+  options.size_mm = 100;
+  options.turntable = true;
+  options.turntable_deg = 37;
+  const Scene turned = BuildScene(options);
+  options.turntable_deg = 157;
+  const Scene other = BuildScene(options);
+  ASSERT_TRUE(turned.mesh_bvh);
+  EXPECT_TRUE(turned.mesh_bvh_moved);
+  EXPECT_EQ(turned.mesh_bvh.get(), other.mesh_bvh.get());  // built once
+  Scene reference = turned;
+  reference.mesh_bvh = std::make_shared<const Bvh>(turned.mesh);
+  reference.mesh_bvh_moved = false;
+  reference.mesh_bvh_from_scene = Rigid3d();
+  const LensModel camera = ScaledSimCalibration(0.25).camera;
+  int hits = 0, mesh_hits = 0, mismatched = 0;
+  double worst_t = 0, worst_normal = 0;
+  for (int y = 0; y < camera.height; ++y) {
+    for (int x = 0; x < camera.width; ++x) {
+      Eigen::Vector3d direction;
+      ASSERT_TRUE(camera.Unproject(Eigen::Vector2d(x, y), &direction));
+      const Ray ray{Eigen::Vector3d::Zero(), direction};
+      const std::optional<SceneHit> a = turned.Intersect(ray, 0, 1e9), b = reference.Intersect(ray, 0, 1e9);
+      EXPECT_EQ(turned.Occluded(ray, 0, 1e9), reference.Occluded(ray, 0, 1e9));
+      if (!a || !b || a->surface_id != b->surface_id) {
+        mismatched += a.has_value() != b.has_value() || (a && b);
+        continue;
+      }
+      ++hits;
+      mesh_hits += a->surface_id == turned.mesh_surface_id;
+      worst_t = std::max(worst_t, std::abs(a->t - b->t));
+      worst_normal = std::max(worst_normal, (a->normal - b->normal).norm());
+    }
+  }
+  std::printf("shared hierarchy: %d hits (%d on the bunny), %d differ; worst |dt| %.3g, normal %.3g\n", hits,
+              mesh_hits, mismatched, worst_t, worst_normal);
+  EXPECT_GT(mesh_hits, 3000);
+  EXPECT_EQ(mismatched, 0);
+  EXPECT_LT(worst_t, 1e-9);       // t in units of a direction of norm ~1: 1e-9 mm at 500 mm
+  EXPECT_LT(worst_normal, 1e-6);  // the same face (a different face at an edge would differ by far more)
 }
 
 TEST(SimulateTurntableSession, RejectsScenesThatAreNotObjects) {
