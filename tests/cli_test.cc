@@ -122,6 +122,30 @@ TEST(CliTest, RecordATurntableScanAsksBeforeEachView) {
   EXPECT_THAT(manifest, HasSubstr("status: complete"));
 }
 
+// `stria scan --rig`: the views are recorded at the station first (the same prompts, stop and --resume), and a
+// session whose turntable axis is unknown is refused before any fusing, saying how to get the axis.
+TEST(CliTest, ScanAtTheStationRecordsFirstAndNeedsTheAxis) {
+  const std::string folder = MakeTestFolder();
+  const std::string station = folder + "/station.yaml";
+  WriteFileAtomic(station, ReadFile(SourceDir() + "/config/station.sim.yaml") +
+                               "patterns:\n  family: gray\n  params: {rows: \"false\"}\n");
+  WriteFileAtomic(folder + "/stop.txt", "q\n");
+  WriteFileAtomic(folder + "/two.txt", "\n\n");
+  const std::string scan = "scan --rig " + station + " --views 2 --out " + folder + "/scan";
+  StriaRun result = RunStria(scan + " < " + folder + "/stop.txt");
+  ASSERT_EQ(result.status, 0) << result.output;
+  EXPECT_THAT(result.output, HasSubstr("0 views recorded into " + folder + "/scan/session (it holds 0 of 2)"));
+  EXPECT_THAT(result.output, HasSubstr("go on with the same command and --resume"));
+  result = RunStria(scan + " --resume < " + folder + "/two.txt");
+  EXPECT_EQ(result.status, 2) << result.output;
+  EXPECT_EQ(CountOccurrences(result.output, "turn the turntable to"), 2u) << result.output;
+  EXPECT_THAT(result.output, HasSubstr(folder + "/scan/session: has no turntable axis"));
+  EXPECT_THAT(result.output, HasSubstr("pass the axis file with --axis"));
+  result = RunStria("scan --out " + folder + "/x");
+  EXPECT_EQ(result.status, 2) << result.output;
+  EXPECT_THAT(result.output, HasSubstr("needs --session (a recorded session) or --rig"));
+}
+
 TEST(CliTest, PatternsWritesTheSequenceForAnyProjectorSize) {
   const std::string folder = MakeTestFolder() + "/patterns";
   const StriaRun result = RunStria("patterns --projector 912x1140 --out " + folder);

@@ -14,6 +14,7 @@
 
 #include "calib/board_detect.h"
 #include "calibrate_args.h"
+#include "turntable_prompt.h"
 #include "capture/station.h"
 #include "geometry/calibration.h"
 #include "pipeline/record.h"
@@ -98,18 +99,10 @@ void RunTurntableAxisStep(const CalibrateArgs& args, const SimPoseSourceOptions&
   if (at_station) {
     options.station = ReadStationConfig(args.rig);
     options.station_views = args.turntable_views;
-    const bool table_turns_itself = options.station->camera_kind == "sim" && options.station->sim.turntable;
-    if (!table_turns_itself) {
+    if (!(options.station->camera_kind == "sim" && options.station->sim.turntable)) {
       Print("Fix the chessboard upright on the turntable, facing the camera, in view at every angle.\n");
     }
-    // The operator turns the table and says when it stands; the simulated table turns itself.
-    options.turn = [table_turns_itself](int view, int views, double angle_deg) {
-      if (table_turns_itself) return true;
-      char prompt[128];
-      std::snprintf(prompt, sizeof prompt, "turn the turntable to %.1f deg (view %d of %d), then Enter (q: stop) > ",
-                    angle_deg, view + 1, views);
-      return Ask(prompt) != 'q';
-    };
+    options.turn = OperatorTurnsTable(*options.station);
   }
   options.sim_scale = sim.scale;
   options.sim_noise_sigma = sim.noise_sigma;

@@ -1,9 +1,16 @@
 #include <cstdio>
+#include <filesystem>
 #include <string>
+#include <vector>
 
 #include "commands.h"
 #include "flags.h"
+#include "calib/turntable_axis.h"
+#include "capture/session.h"
+#include "capture/station.h"
 #include "pipeline/fuse_scan.h"
+#include "pipeline/record.h"
+#include "turntable_prompt.h"
 #include "util/error.h"
 
 namespace stria {
@@ -95,22 +102,63 @@ int RunScan(int argc, char** argv) {
   FuseScanOptions options;
   std::string session;
   std::string out;
+  std::string rig;
+  std::string axis_file;
+  bool resume = false;
+  TurntableRecordOptions turntable;
   FlagParser flags("scan",
-                   "stria scan: a recorded or simulated multi-view session to a model: reconstruct each view, carve,\n"
-                   "fuse.\n\n"
+                   "stria scan: a multi-view turntable session to a model: reconstruct each view, carve, fuse; at\n"
+                   "the station it records the views first.\n\n"
                    "Example:\n"
                    "  stria simulate --scene bunny --size 100 --views 12 --out bunny12\n"
-                   "  stria scan --session bunny12 --out bunny12/scan\n\n"
+                   "  stria scan --session bunny12 --out bunny12/scan\n"
+                   "  stria scan --rig station.yaml --views 12 --axis rig_turntable_axis.yaml --out scans/bunny\n"
+                   "      (the station: you turn the table before each view; the axis from stria calibrate\n"
+                   "       --turntable; the session goes to scans/bunny/session)\n\n"
                    "Writes OUT/reconstruction/view_<k>/ (as stria reconstruct) and OUT/model/ (as stria fuse).\n"
                    "docs/fusion.md explains.");
-  flags.AddString("session", &session, "the multi-view session folder");
+  flags.AddString("session", &session, "the multi-view session folder (with --rig: where to record it)");
   flags.AddString("out", &out, "output folder");
+  flags.AddString("rig", &rig, "a station file: record the views there first (stria record --views)");
+  flags.AddInt("views", &turntable.views, "--rig: views to record");
+  flags.AddDouble("first-deg", &turntable.first_deg, "--rig: the angle of view 0, degrees");
+  flags.AddDouble("step-deg", &turntable.step_deg, "--rig: degrees between views (default 360 / views)");
+  flags.AddString("axis", &axis_file,
+                  "a turntable axis file (stria calibrate --turntable, stria calibrate-turntable) written into the "
+                  "session before fusing");
+  flags.AddBool("resume", &resume, "--rig: go on with a recording that stopped");
   std::string registration = "turntable";
   AddFuseFlags(&flags, &options, &registration);
-  flags.Require("session");
   flags.Require("out");
   if (!flags.Parse(argc, argv, 2)) return 0;
+  if (rig.empty() && session.empty()) {
+    ThrowInputError("stria scan", "needs --session (a recorded session) or --rig (a station to record at)",
+                    "See stria scan --help");
+  }
   SetRegistration(registration, &options);
+  if (!rig.empty()) {
+    if (session.empty()) session = out + "/session";
+    const StationConfig station = ReadStationConfig(rig);
+    RecordOptions record;
+    record.out = session;
+    record.resume = resume;
+    const std::vector<RecordSummary> summaries =
+        RecordTurntableScan(station, record, turntable, OperatorTurnsTable(station));
+    const bool any = std::filesystem::exists(session + "/" + kManifestName);
+    const int recorded = any ? static_cast<int>(Session::Open(session).Views().size()) : 0;
+    std::printf("%zu views recorded into %s (it holds %d of %d)\n", summaries.size(), session.c_str(), recorded,
+                turntable.views);
+    if (recorded < turntable.views) {
+      std::printf("stopped before every view was recorded; go on with the same command and --resume\n");
+      return 0;
+    }
+  }
+  if (!axis_file.empty()) ApplyTurntableAxis(session, ReadTurntableAxisFile(axis_file));
+  if (!Session::Open(session).manifest().turntable.known) {
+    ThrowInputError(session, "has no turntable axis",
+                    "Calibrate it from a board on the turntable (stria calibrate --turntable, or stria "
+                    "calibrate-turntable) and pass the axis file with --axis");
+  }
   options.reconstruct.write_previews = false;
   if (options.reconstruction.empty()) options.reconstruction = out + "/reconstruction";
   const FuseScanSummary summary = FuseScan(session, out + "/model", options);

@@ -1,5 +1,3 @@
-#include <cstdio>
-#include <iostream>
 #include <string>
 #include <vector>
 
@@ -7,6 +5,7 @@
 #include "flags.h"
 #include "capture/session.h"
 #include "pipeline/record.h"
+#include "turntable_prompt.h"
 #include "util/logging.h"
 
 namespace stria {
@@ -60,18 +59,8 @@ int RunRecord(int argc, char** argv) {
     station.patterns.params.clear();
   }
   if (turntable.views > 0) {
-    const bool simulated_table = station.camera_kind == "sim" && station.sim.turntable;
-    // The operator turns the table by hand and says when it stands (the simulated table turns itself).
-    const TurnTable turn = [&](int view, int views, double angle_deg) {
-      if (simulated_table) return true;
-      std::printf("turn the turntable to %.1f deg (view %d of %d) and press Enter (q: stop) > ", angle_deg, view + 1,
-                  views);
-      std::fflush(stdout);
-      std::string line;
-      if (!std::getline(std::cin, line)) return false;
-      return line.find_first_of("qQ") == std::string::npos;
-    };
-    const std::vector<RecordSummary> summaries = RecordTurntableScan(station, options, turntable, turn);
+    const std::vector<RecordSummary> summaries =
+        RecordTurntableScan(station, options, turntable, OperatorTurnsTable(station));
     for (const RecordSummary& summary : summaries) STRIA_LOG(Info) << summary.BriefReport();
     STRIA_LOG(Info) << summaries.size() << " views recorded into " << options.out;
     const Session session = Session::Open(options.out);
