@@ -96,13 +96,20 @@ TEST(CliTest, BadInputGivesExitTwoAndNamesTheFile) {
   EXPECT_THAT(result.output, HasSubstr("none.xml"));
 }
 
+// A copy of the simulated station (no turntable of its own: the operator is asked to turn it) in `folder`, column
+// codes only to keep the recordings short; returns its path.
+std::string ColumnCodeStation(const std::string& folder) {
+  const std::string station = folder + "/station.yaml";
+  WriteFileAtomic(station, ReadFile(SourceDir() + "/config/station.sim.yaml") +
+                               "patterns:\n  family: gray\n  params: {rows: \"false\"}\n");
+  return station;
+}
+
 // `stria record --views` at a station whose table the operator turns: it asks before each view, `q` stops with
 // the views recorded kept, and --resume goes on from the first view missing.
 TEST(CliTest, RecordATurntableScanAsksBeforeEachView) {
   const std::string folder = MakeTestFolder();
-  const std::string station = folder + "/station.yaml";
-  WriteFileAtomic(station, ReadFile(SourceDir() + "/config/station.sim.yaml") +
-                               "patterns:\n  family: gray\n  params: {rows: \"false\"}\n");
+  const std::string station = ColumnCodeStation(folder);
   WriteFileAtomic(folder + "/first.txt", "\nq\n");
   WriteFileAtomic(folder + "/rest.txt", "\n");
   const std::string record = "record --rig " + station + " --out " + folder + "/scan --views 2 --first-deg 10";
@@ -126,9 +133,7 @@ TEST(CliTest, RecordATurntableScanAsksBeforeEachView) {
 // session whose turntable axis is unknown is refused before any fusing, saying how to get the axis.
 TEST(CliTest, ScanAtTheStationRecordsFirstAndNeedsTheAxis) {
   const std::string folder = MakeTestFolder();
-  const std::string station = folder + "/station.yaml";
-  WriteFileAtomic(station, ReadFile(SourceDir() + "/config/station.sim.yaml") +
-                               "patterns:\n  family: gray\n  params: {rows: \"false\"}\n");
+  const std::string station = ColumnCodeStation(folder);
   WriteFileAtomic(folder + "/stop.txt", "q\n");
   WriteFileAtomic(folder + "/two.txt", "\n\n");
   const std::string scan = "scan --rig " + station + " --views 2 --out " + folder + "/scan";
