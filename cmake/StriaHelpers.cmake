@@ -16,6 +16,18 @@ if(CMAKE_CXX_COMPILER_ID STREQUAL "Clang")
   # GCC's, in the Release pass, keeps the check's purpose: float arithmetic silently done in double.
   list(APPEND STRIA_WARNING_FLAGS -Wno-double-promotion)
 endif()
+
+# Clang's OpenMP-aware interprocedural pass (openmp-opt) is for offloading to GPUs; on the host code of the
+# -fopenmp files it spent 36 s of the 95 s that fuse/cloud_ops.cc took to compile in the sanitizer pass (Clang 14,
+# -ftime-trace); without it that file compiled in 52 s. Left out where the compiler does not know the option.
+set(STRIA_CODEGEN_FLAGS "")
+if(CMAKE_CXX_COMPILER_ID STREQUAL "Clang")
+  include(CheckCXXCompilerFlag)
+  check_cxx_compiler_flag("-mllvm -openmp-opt-disable" STRIA_HAVE_OPENMP_OPT_DISABLE)
+  if(STRIA_HAVE_OPENMP_OPT_DISABLE)
+    set(STRIA_CODEGEN_FLAGS "SHELL:-mllvm -openmp-opt-disable")
+  endif()
+endif()
 if(STRIA_WERROR)
   list(APPEND STRIA_WARNING_FLAGS -Werror)
 endif()
@@ -26,7 +38,7 @@ if(STRIA_SANITIZE)
 endif()
 
 function(stria_target_defaults target)
-  target_compile_options(${target} PRIVATE ${STRIA_WARNING_FLAGS} ${STRIA_SANITIZE_FLAGS})
+  target_compile_options(${target} PRIVATE ${STRIA_WARNING_FLAGS} ${STRIA_CODEGEN_FLAGS} ${STRIA_SANITIZE_FLAGS})
   if(STRIA_SANITIZE)
     target_link_options(${target} PRIVATE ${STRIA_SANITIZE_FLAGS})
     # Under __SANITIZE_ADDRESS__ Eigen stops trusting malloc's 16-byte alignment and allocates with its own
