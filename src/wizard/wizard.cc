@@ -492,6 +492,14 @@ void CalibrationWizard::WriteFullReport(const std::string& folder) const {
   std::ostringstream table;
   table << "view,label,used,reason,camera_points,projector_points,camera_outliers,projector_outliers,"
            "rms_camera_px,rms_projector_px,rms_px,heldout_rms_px,homography_rms_px,tilt_lr,tilt_ud\n";
+  std::ostringstream residual_table;
+  residual_table << std::setprecision(9)
+                 << "view,corner,device,observed_x_px,observed_y_px,residual_x_px,residual_y_px\n";
+  const auto add_residual = [&](int view, size_t corner, const char* device, const Eigen::Vector2d& observed,
+                                const Eigen::Vector2d& residual) {
+    residual_table << view << "," << corner << "," << device << "," << observed.x() << "," << observed.y() << ","
+                   << residual.x() << "," << residual.y() << "\n";
+  };
   std::vector<std::vector<cv::Point2f>> camera_outlines, projector_outlines;
   for (size_t i = 0; i < result_.views.size() && i < accepted_.size(); ++i) {
     const ViewReport& view = result_.views[i];
@@ -510,13 +518,18 @@ void CalibrationWizard::WriteFullReport(const std::string& folder) const {
       const Eigen::Vector3d in_camera = camera_from_board * board[k];
       Eigen::Vector2d q;
       if (!obs.CameraValid(k)) continue;
-      if (c.camera.Project(in_camera, &q)) camera_residuals.push_back(q - obs.camera[k]);
+      if (c.camera.Project(in_camera, &q)) {
+        camera_residuals.push_back(q - obs.camera[k]);
+        add_residual(view.view, k, "camera", obs.camera[k], camera_residuals.back());
+      }
       if (obs.projector_valid[k] && c.projector.Project(c.projector_from_camera * in_camera, &q)) {
         projector_residuals.push_back(q - obs.projector[k]);
+        add_residual(view.view, k, "projector", obs.projector[k], projector_residuals.back());
       }
     }
   }
   WriteFileAtomic(folder + "/views.csv", table.str());
+  WriteFileAtomic(folder + "/residuals.csv", residual_table.str());
   WriteFileAtomic(folder + "/report.txt", BriefReport() + "\n" + CoverageText() + "\nper view (views.csv):\n" +
                                               table.str());
   WritePng(folder + "/camera_coverage.png", CoverageImage(camera_coverage_, camera_outlines));

@@ -122,7 +122,9 @@ class CalibrationWizard {
   const CalibrationResult& result() const { return result_; }
   // CalibrationReport(result) and the coverage still missing.
   std::string BriefReport() const;
-  // Writes to `folder`: report.txt (brief report, per-view table, coverage), views.csv, camera_coverage.png,
+  // Writes to `folder`: report.txt (brief report, per-view table, coverage), views.csv, residuals.csv (every
+  // board corner of the used views in each device: observed position and residual = projected - observed, px,
+  // against the final solution; the rejected observations included), camera_coverage.png,
   // projector_coverage.png, camera_residuals.png, projector_residuals.png. After Solve.
   void WriteFullReport(const std::string& folder) const;
   // Writes the calibration file (with the run report). Throws InputError naming `path` when the solve failed:

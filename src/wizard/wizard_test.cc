@@ -2,13 +2,18 @@
 // solve against the simulated rig's true calibration, the reports and the file.
 #include "wizard/wizard.h"
 
+#include <algorithm>
 #include <cmath>
 #include <filesystem>
+#include <sstream>
+#include <string>
+#include <vector>
 
 #include <gtest/gtest.h>
 
 #include "calib/calib_test_boards.h"
 #include "capture/session.h"
+#include "util/file_util.h"
 #include "util/test_util.h"
 
 namespace stria {
@@ -57,6 +62,54 @@ TEST(Coverage, TextAndMissingRegions) {
   EXPECT_EQ(std::count(missing.begin(), missing.end(), "top right"), 1);
   EXPECT_EQ(std::count(missing.begin(), missing.end(), "bottom right"), 0);
   EXPECT_EQ(missing.size(), 6u);
+}
+
+// residuals.csv against the solution: one camera row per observation of a used view (rejected ones included),
+// each observed position plus its residual the corner projected with the calibration and its board pose, and
+// the rows' RMS at least the inliers' camera RMS.
+void ExpectResidualTableMatchesTheSolution(const std::string& path, const CalibrationResult& result,
+                                           const ChessboardSpec& board_spec) {
+  const std::string text = ReadFile(path);
+  std::istringstream lines(text);
+  std::string line;
+  std::getline(lines, line);
+  EXPECT_EQ(line, "view,corner,device,observed_x_px,observed_y_px,residual_x_px,residual_y_px");
+  const std::vector<Eigen::Vector3d> board = board_spec.Corners();
+  const RigCalibration& c = result.calibration;
+  int camera_rows = 0, projector_rows = 0;
+  double sum = 0;
+  while (std::getline(lines, line)) {
+    std::replace(line.begin(), line.end(), ',', ' ');
+    std::istringstream fields(line);
+    int view = -1;
+    size_t corner = 0;
+    std::string device;
+    Eigen::Vector2d observed, residual;
+    ASSERT_TRUE(fields >> view >> corner >> device >> observed.x() >> observed.y() >> residual.x() >> residual.y())
+        << line;
+    ASSERT_GE(view, 0);
+    ASSERT_LT(static_cast<size_t>(view), result.camera_from_board.size());
+    ASSERT_LT(corner, board.size());
+    const Eigen::Vector3d in_camera = result.camera_from_board[view] * board[corner];
+    Eigen::Vector2d projected;
+    if (device == "camera") {
+      ASSERT_TRUE(c.camera.Project(in_camera, &projected));
+      ++camera_rows;
+      sum += residual.squaredNorm();
+    } else {
+      ASSERT_EQ(device, "projector");
+      ASSERT_TRUE(c.projector.Project(c.projector_from_camera * in_camera, &projected));
+      ++projector_rows;
+    }
+    EXPECT_LT((observed + residual - projected).norm(), 1e-5) << line;
+  }
+  int camera_observations = 0;
+  for (const ViewReport& view : result.views) {
+    if (view.used) camera_observations += view.camera_points + view.camera_outliers;
+  }
+  EXPECT_EQ(camera_rows, camera_observations);
+  EXPECT_GT(projector_rows, 0);
+  EXPECT_GE(std::sqrt(sum / std::max(1, camera_rows)), 0.999 * c.rms_camera_px);
 }
 
 WizardOptions Options() {
@@ -151,10 +204,11 @@ TEST(Wizard, OperatorSessionOnTheSimulatedRig) {
   EXPECT_NE(brief.find("verdict"), std::string::npos) << brief;
   const std::string folder = MakeTestFolder();
   wizard.WriteFullReport(folder + "/report");
-  for (const char* name : {"report.txt", "views.csv", "camera_coverage.png", "projector_coverage.png",
-                           "camera_residuals.png", "projector_residuals.png"}) {
+  for (const char* name : {"report.txt", "views.csv", "residuals.csv", "camera_coverage.png",
+                           "projector_coverage.png", "camera_residuals.png", "projector_residuals.png"}) {
     EXPECT_TRUE(std::filesystem::exists(folder + "/report/" + name)) << name;
   }
+  ExpectResidualTableMatchesTheSolution(folder + "/report/residuals.csv", wizard.result(), Options().board);
   wizard.WriteCalibrationFile(folder + "/rig.yaml");
   const RigCalibration read = ReadCalibration(folder + "/rig.yaml");
   EXPECT_NEAR(read.camera.fx, c.camera.fx, 1e-6 * c.camera.fx);
