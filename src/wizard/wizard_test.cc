@@ -87,10 +87,14 @@ void ExpectResidualTableMatchesTheSolution(const std::string& path, const Calibr
     Eigen::Vector2d observed, residual;
     ASSERT_TRUE(fields >> view >> corner >> device >> observed.x() >> observed.y() >> residual.x() >> residual.y())
         << line;
-    ASSERT_GE(view, 0);
-    ASSERT_LT(static_cast<size_t>(view), result.camera_from_board.size());
+    // `view` is the id views.csv gives (ViewReport::view); the pose is that of its entry in result.views.
+    const auto entry = std::find_if(result.views.begin(), result.views.end(),
+                                    [&](const ViewReport& report) { return report.view == view; });
+    ASSERT_NE(entry, result.views.end()) << line;
+    const size_t index = static_cast<size_t>(entry - result.views.begin());
+    ASSERT_LT(index, result.camera_from_board.size());
     ASSERT_LT(corner, board.size());
-    const Eigen::Vector3d in_camera = result.camera_from_board[view] * board[corner];
+    const Eigen::Vector3d in_camera = result.camera_from_board[index] * board[corner];
     Eigen::Vector2d projected;
     if (device == "camera") {
       ASSERT_TRUE(c.camera.Project(in_camera, &projected));
