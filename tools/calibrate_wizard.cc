@@ -99,7 +99,7 @@ void RunTurntableAxisStep(const CalibrateArgs& args, const SimPoseSourceOptions&
   if (at_station) {
     options.station = ReadStationConfig(args.rig);
     options.station_views = args.turntable_views;
-    if (!(options.station->camera_kind == "sim" && options.station->sim.turntable)) {
+    if (!TableTurnsItself(*options.station)) {
       Print("Fix the chessboard upright on the turntable, facing the camera, in view at every angle.\n");
     }
     options.turn = OperatorTurnsTable(*options.station);
