@@ -36,9 +36,9 @@ struct GroundTruth {
   cv::Mat normal;      // CV_32FC3 unit surface normal in the camera frame; NaN where background
   cv::Mat label;       // CV_8UC1 TruthLabel
   cv::Mat surface_id;  // CV_16UC1 which surface (0 background, then scene order)
-  cv::Mat mixed;       // CV_8UC1: 1 where the pixel's area (its subsamples) sees more than one surface, or lit and
-                       // unlit parts: an edge or shadow-boundary pixel whose value mixes two surfaces; 0 elsewhere.
-                       // All 0 at supersampling 1. Evaluations leave mixed pixels out of per-pixel accuracy.
+  cv::Mat mixed;       // CV_8UC1: 1 where the pixel's area (the rays traced over it) sees more than one surface, or
+                       // lit and unlit parts: an edge or shadow-boundary pixel whose value mixes two surfaces; 0
+                       // elsewhere. All 0 at supersampling 1. Evaluations leave mixed pixels out of per-pixel accuracy.
   std::vector<ScenePrimitive> primitives;  // the analytic surfaces of the scene (empty for meshes)
   RigCalibration calibration;              // the rig's exact calibration
 };

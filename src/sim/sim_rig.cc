@@ -24,6 +24,14 @@ namespace stria {
 namespace {
 
 constexpr int kMaxSupersampling = 8;
+// Pixels at an edge (their subsamples, or theirs and a 4-neighbour's, see different surfaces, lit and unlit parts
+// or albedos) are traced again with at least this many rays per axis (docs/calibration.md, "The renderer's edge
+// pixels").
+constexpr int kEdgeSupersampling = 8;
+constexpr int kMaxRefinedSupersampling = 2 * kEdgeSupersampling;
+// Subsamples whose albedos differ by more than this fraction of the larger are on either side of an albedo edge
+// (a board square's, a checker texture's); smooth textures change far less from one subsample to the next.
+constexpr double kAlbedoEdgeRatio = 0.02;
 constexpr int kMaxNewtonIterations = 8;
 constexpr double kNewtonTolerance = 1e-15;  // residual of Distort relative to 1 + |target| (~2e-12 px)
 constexpr double kPi = 3.14159265358979323846;
@@ -156,11 +164,49 @@ bool Trace(const TraceContext& context, const Eigen::Vector2d& pixel, const Eige
   return true;
 }
 
-// Offsets of the stratified subsamples from the pixel centre along one axis.
-std::vector<double> SubsampleOffsets(int supersampling) {
-  std::vector<double> offsets;
-  for (int k = 0; k < supersampling; ++k) offsets.push_back((k + 0.5) / supersampling - 0.5);
-  return offsets;
+uint64_t SplitMix64(uint64_t x) {
+  x += 0x9E3779B97F4A7C15ull;
+  x = (x ^ (x >> 30)) * 0xBF58476D1CE4E5B9ull;
+  x = (x ^ (x >> 27)) * 0x94D049BB133111EBull;
+  return x ^ (x >> 31);
+}
+
+// A uniform double in [0, 1) from a hash.
+double UnitInterval(uint64_t hash) { return static_cast<double>(hash >> 11) * 0x1.0p-53; }
+
+// What a ray sees, for finding edges: two rays on either side of an edge differ in one of these.
+struct EdgeKey {
+  float albedo = 0;
+  uint16_t surface_id = 0;
+  uint8_t label = 0;
+  bool uniform = true;  // for a pixel: all its subsamples have the same key as its first
+};
+
+bool SameSide(const EdgeKey& a, const EdgeKey& b) {
+  return a.surface_id == b.surface_id && a.label == b.label &&
+         std::abs(a.albedo - b.albedo) <= static_cast<float>(kAlbedoEdgeRatio) * std::max(a.albedo, b.albedo);
+}
+
+// EdgeRayOffset for all s² rays of pixel (col, row): `offsets` gets s² entries.
+void EdgeRayOffsets(int s, int col, int row, std::vector<Eigen::Vector2d>* offsets) {
+  offsets->resize(static_cast<size_t>(s) * s);
+  uint64_t state = SplitMix64(SplitMix64(static_cast<uint64_t>(s)) ^
+                              ((static_cast<uint64_t>(static_cast<uint32_t>(row)) << 32) | static_cast<uint32_t>(col)));
+  const auto next = [&state]() { return state = SplitMix64(state); };
+  // Fisher-Yates shuffles: perm_x[sy] is the fine x stratum (within its coarse column) of the subsamples of row
+  // sy, perm_y[sx] the fine y stratum of those of column sx.
+  int perm_x[kMaxRefinedSupersampling], perm_y[kMaxRefinedSupersampling];
+  for (int* perm : {perm_x, perm_y}) {
+    for (int i = 0; i < s; ++i) perm[i] = i;
+    for (int i = s - 1; i > 0; --i) std::swap(perm[i], perm[next() % static_cast<uint64_t>(i + 1)]);
+  }
+  for (int sy = 0; sy < s; ++sy) {
+    for (int sx = 0; sx < s; ++sx) {
+      const double jx = UnitInterval(next()), jy = UnitInterval(next());
+      (*offsets)[static_cast<size_t>(sy * s + sx)] =
+          Eigen::Vector2d((sx + (perm_x[sy] + jx) / s) / s - 0.5, (sy + (perm_y[sx] + jy) / s) / s - 0.5);
+    }
+  }
 }
 
 // Bilinear interpolation at projector pixel (u, v) in [-0.5, w - 0.5] x [-0.5, h - 0.5] of a w x h image padded
@@ -197,13 +243,6 @@ void ReplicateBorder(cv::Mat* image) {
     pixels[0] = pixels[1];
     pixels[last_col] = pixels[last_col - 1];
   }
-}
-
-uint64_t SplitMix64(uint64_t x) {
-  x += 0x9E3779B97F4A7C15ull;
-  x = (x ^ (x >> 30)) * 0xBF58476D1CE4E5B9ull;
-  x = (x ^ (x >> 27)) * 0x94D049BB133111EBull;
-  return x ^ (x >> 31);
 }
 
 // Two independent standard normal draws that depend only on `key` (Box-Muller on two hashed uniforms).
@@ -391,6 +430,21 @@ RigCalibration ScaledSimCalibration(double scale) {
   return rig;
 }
 
+Eigen::Vector2d SubsampleOffset(int supersampling, int k) {
+  STRIA_CHECK(supersampling >= 1 && k >= 0 && k < supersampling * supersampling)
+      << "supersampling " << supersampling << ", subsample " << k;
+  return Eigen::Vector2d((k % supersampling + 0.5) / supersampling - 0.5,
+                         (k / supersampling + 0.5) / supersampling - 0.5);
+}
+
+Eigen::Vector2d EdgeRayOffset(int rays_per_axis, int col, int row, int k) {
+  STRIA_CHECK(rays_per_axis >= 2 && rays_per_axis <= kMaxRefinedSupersampling) << "rays per axis " << rays_per_axis;
+  STRIA_CHECK(k >= 0 && k < rays_per_axis * rays_per_axis) << "ray " << k;
+  std::vector<Eigen::Vector2d> offsets;
+  EdgeRayOffsets(rays_per_axis, col, row, &offsets);
+  return offsets[static_cast<size_t>(k)];
+}
+
 SimRig::SimRig(const SimRigOptions& options) : options_(options) {
   ThrowIfInvalid(options_, "SimRigOptions");
   scene_ = std::make_shared<const Scene>(BuildScene(options_.scene));
@@ -404,7 +458,8 @@ SimRig::SimRig(const SimRigOptions& options) : options_(options) {
   const int s = options_.photometry.supersampling;
   const int per_pixel = s * s;
   const bool centre_is_subsample = s % 2 == 1;
-  const std::vector<double> offsets = SubsampleOffsets(s);
+  std::vector<Eigen::Vector2d> offsets(static_cast<size_t>(per_pixel));
+  for (int k = 0; k < per_pixel; ++k) offsets[static_cast<size_t>(k)] = SubsampleOffset(s, k);
   const double lit_scale = options_.photometry.projector_intensity;
   const double ambient = options_.photometry.ambient;
   const float nan = std::numeric_limits<float>::quiet_NaN();
@@ -440,6 +495,27 @@ SimRig::SimRig(const SimRigOptions& options) : options_(options) {
     surface_rgb_[i + 1] = options_.scene.surface_albedo_rgb[i].cast<float>();
   }
 
+  const auto albedo_of = [&](const SimRayTrace& trace) {
+    return textured && trace.label != TruthLabel::kBackground
+               ? trace.albedo * TextureFactor(options_.scene, trace.point)
+               : trace.albedo;
+  };
+  const auto to_sample = [&](const SimRayTrace& trace, double albedo, Sample* sample) {
+    sample->u = static_cast<float>(trace.projector_pixel.x());
+    sample->v = static_cast<float>(trace.projector_pixel.y());
+    sample->lit_gain =
+        trace.label == TruthLabel::kLit ? static_cast<float>(albedo * lit_scale * trace.projector_cosine) : 0.0f;
+    sample->ambient_gain = trace.label != TruthLabel::kBackground ? static_cast<float>(albedo * ambient) : 0.0f;
+  };
+  const auto key_of = [](const SimRayTrace& trace, double albedo) {
+    EdgeKey key;
+    key.albedo = static_cast<float>(albedo);
+    key.surface_id = static_cast<uint16_t>(trace.surface_id);
+    key.label = static_cast<uint8_t>(trace.label);
+    return key;
+  };
+  std::vector<EdgeKey> keys(static_cast<size_t>(width) * height);
+
   std::atomic<int> failed_row{-1};
 #pragma omp parallel for schedule(dynamic, 2) num_threads(NumThreads(options_.threads))
   for (int row = 0; row < height; ++row) {
@@ -460,7 +536,7 @@ SimRig::SimRig(const SimRigOptions& options) : options_(options) {
           const int k = sy * s + sx;
           const Eigen::Vector2d start = chain >= 2 ? Eigen::Vector2d(2 * last[k] - before_last[k]) : last[k];
           before_last[k] = last[k];
-          if (!Trace(context, Eigen::Vector2d(col + offsets[sx], row + offsets[sy]), chain >= 1 ? &start : nullptr,
+          if (!Trace(context, Eigen::Vector2d(col, row) + offsets[static_cast<size_t>(k)], chain >= 1 ? &start : nullptr,
                      &last[k], &trace)) {
             failed_row = row;
             chain = -1;
@@ -476,15 +552,14 @@ SimRig::SimRig(const SimRigOptions& options) : options_(options) {
             min_z = std::min(min_z, trace.point.z());
             max_z = std::max(max_z, trace.point.z());
           }
-          const bool seen = trace.label != TruthLabel::kBackground;
-          const double albedo = textured && seen ? trace.albedo * TextureFactor(options_.scene, trace.point)
-                                                 : trace.albedo;
-          sample->u = static_cast<float>(trace.projector_pixel.x());
-          sample->v = static_cast<float>(trace.projector_pixel.y());
-          sample->lit_gain = trace.label == TruthLabel::kLit
-                                 ? static_cast<float>(albedo * lit_scale * trace.projector_cosine)
-                                 : 0.0f;
-          sample->ambient_gain = seen ? static_cast<float>(albedo * ambient) : 0.0f;
+          const double albedo = albedo_of(trace);
+          to_sample(trace, albedo, sample);
+          EdgeKey& pixel_key = keys[static_cast<size_t>(row) * width + col];
+          if (k == 0) {
+            pixel_key = key_of(trace, albedo);
+          } else {
+            pixel_key.uniform &= SameSide(pixel_key, key_of(trace, albedo));
+          }
           sample_surface_[static_cast<size_t>(sample - samples_.data())] = static_cast<uint16_t>(trace.surface_id);
         }
       }
@@ -508,6 +583,93 @@ SimRig::SimRig(const SimRigOptions& options) : options_(options) {
       // differ by far more than its footprint.
       mixed |= max_z - min_z > kOcclusionDepthRatio * min_z / camera.fx;
       truth_.mixed.at<uint8_t>(row, col) = mixed ? 1 : 0;
+    }
+  }
+  // Edge pixels again, with refine² rays per subsample (kEdgeSupersampling rays per axis at least, EdgeRayOffset);
+  // each subsample keeps the mean gains of its rays, at the lit-gain-weighted mean projector pixel.
+  const int refine = s >= 2 ? (kEdgeSupersampling + s - 1) / s : 1;
+  if (refine > 1 && failed_row < 0) {
+    const int fine = s * refine;
+    const double per_ray = 1.0 / (refine * refine);
+#pragma omp parallel for schedule(dynamic, 2) num_threads(NumThreads(options_.threads))
+    for (int row = 0; row < height; ++row) {
+      std::vector<Eigen::Vector2d> rays;
+      struct Sum {
+        double lit = 0, ambient = 0, lit_u = 0, lit_v = 0, u = 0, v = 0;
+      };
+      std::vector<Sum> sums(static_cast<size_t>(per_pixel));
+      std::vector<std::vector<std::pair<uint16_t, int>>> surface_votes(static_cast<size_t>(per_pixel));
+      SimRayTrace trace, first;
+      for (int col = 0; col < width; ++col) {
+        const size_t pixel = static_cast<size_t>(row) * width + col;
+        bool edge = !keys[pixel].uniform;
+        for (const auto& [dc, dr] : {std::pair{-1, 0}, std::pair{1, 0}, std::pair{0, -1}, std::pair{0, 1}}) {
+          const int c = col + dc, r = row + dr;
+          if (edge || c < 0 || r < 0 || c >= width || r >= height) continue;
+          const EdgeKey& neighbour = keys[static_cast<size_t>(r) * width + c];
+          edge = !neighbour.uniform || !SameSide(keys[pixel], neighbour);
+        }
+        if (!edge) continue;
+        std::fill(sums.begin(), sums.end(), Sum());
+        for (auto& v : surface_votes) v.clear();
+        bool mixed = false;
+        double min_z = std::numeric_limits<double>::infinity();
+        double max_z = -min_z;
+        EdgeRayOffsets(fine, col, row, &rays);
+        // Each ray's lens inversion starts from the previous ray's (under a pixel away), the first from scratch.
+        Eigen::Vector2d undistorted = Eigen::Vector2d::Zero();
+        for (int fy = 0; fy < fine; ++fy) {
+          for (int fx = 0; fx < fine; ++fx) {
+            const Eigen::Vector2d start = undistorted;
+            if (!Trace(context, Eigen::Vector2d(col, row) + rays[static_cast<size_t>(fy * fine + fx)],
+                       fx == 0 && fy == 0 ? nullptr : &start, &undistorted, &trace)) {
+              failed_row = row;
+              continue;
+            }
+            if (fx == 0 && fy == 0) first = trace;
+            mixed |= trace.surface_id != first.surface_id || trace.label != first.label;
+            if (trace.label != TruthLabel::kBackground) {
+              min_z = std::min(min_z, trace.point.z());
+              max_z = std::max(max_z, trace.point.z());
+            }
+            const size_t k = static_cast<size_t>((fy / refine) * s + fx / refine);
+            Sample ray;
+            to_sample(trace, albedo_of(trace), &ray);
+            const double lit = ray.lit_gain;
+            Sum& sum = sums[k];
+            sum.lit += lit;
+            sum.ambient += static_cast<double>(ray.ambient_gain);
+            sum.lit_u += lit * static_cast<double>(ray.u);
+            sum.lit_v += lit * static_cast<double>(ray.v);
+            sum.u += static_cast<double>(ray.u);
+            sum.v += static_cast<double>(ray.v);
+            std::vector<std::pair<uint16_t, int>>& v = surface_votes[k];
+            const uint16_t id = static_cast<uint16_t>(trace.surface_id);
+            auto it = std::find_if(v.begin(), v.end(), [id](const auto& e) { return e.first == id; });
+            if (it == v.end()) {
+              v.emplace_back(id, 1);
+            } else {
+              ++it->second;
+            }
+          }
+        }
+        for (int k = 0; k < per_pixel; ++k) {
+          const Sum& sum = sums[static_cast<size_t>(k)];
+          Sample& sample = samples_[pixel * per_pixel + k];
+          sample.lit_gain = static_cast<float>(sum.lit * per_ray);
+          sample.ambient_gain = static_cast<float>(sum.ambient * per_ray);
+          sample.u = static_cast<float>(sum.lit > 0 ? sum.lit_u / sum.lit : sum.u * per_ray);
+          sample.v = static_cast<float>(sum.lit > 0 ? sum.lit_v / sum.lit : sum.v * per_ray);
+          const auto& v = surface_votes[static_cast<size_t>(k)];
+          if (!v.empty()) {
+            sample_surface_[pixel * per_pixel + k] =
+                std::max_element(v.begin(), v.end(), [](const auto& a, const auto& b) { return a.second < b.second; })
+                    ->first;
+          }
+        }
+        mixed |= max_z - min_z > kOcclusionDepthRatio * min_z / camera.fx;
+        if (mixed) truth_.mixed.at<uint8_t>(row, col) = 1;
+      }
     }
   }
   if (failed_row >= 0) {

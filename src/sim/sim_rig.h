@@ -151,11 +151,29 @@ struct SimRayTrace {
   double projector_cosine = 0;  // n . l, l the unit vector from the point toward the projector's centre
 };
 
-// The rendering model. Each camera pixel casts supersampling² rays through a stratified grid over its area
-// ((k + 0.5) / s - 0.5 pixels from its centre, k = 0..s-1 per axis). A ray's first hit (point p, unit normal n
-// facing the camera, albedo a) is lit when its projector pixel (u, v) (projector lens, distortion included) lies
-// in the projector's image, n . l > 0 (l the unit vector from p toward the projector's centre) and the shadow ray
-// from p (offset 1e-5 mm along n) to the projector's centre meets nothing. Its radiance is
+// The offset from a camera pixel's centre, in pixels, of its subsample k (0 <= k < s², s = `supersampling` >= 1):
+// a regular s x s grid, ((k % s + 0.5) / s - 0.5, (k / s + 0.5) / s - 0.5), whose mean is the centre.
+Eigen::Vector2d SubsampleOffset(int supersampling, int k);
+
+// The offset from camera pixel (col, row)'s centre, in pixels, of its ray k (0 <= k < n², n = `rays_per_axis` in
+// [2, 16], row-major over an n x n grid of strata) where the pixel is traced again at an edge: multi-jittered
+// sampling (Chiu, Shirley & Wang, Graphics Gems IV, 1994): ray k = j n + i lies in stratum (i, j) of the n x n grid
+// and, along each axis, alone in one of n² finer strata, at a jittered position within it; the permutations and
+// the jitter are a fixed hash of (n, col, row). An edge along the pixel grid is so integrated in n² steps per
+// pixel, at positions that differ between pixels, where a regular grid images it the same way over 1/n pixel of
+// positions in every pixel. Each coordinate lies in (-0.5, 0.5).
+Eigen::Vector2d EdgeRayOffset(int rays_per_axis, int col, int row, int k);
+
+// The rendering model. Each camera pixel casts supersampling² rays through its area at the offsets of
+// SubsampleOffset (a box filter over the pixel). At supersampling >= 2, a pixel at an edge (two of its rays, or
+// its first ray and a 4-neighbour's, see different surfaces, lit and unlit parts, or albedos more than 2 % apart:
+// silhouettes, shadow edges, board squares) is traced again with n = supersampling x ceil(8 / supersampling) >= 8
+// rays per axis at the offsets of EdgeRayOffset; each of its supersampling² subsamples then holds the mean gains of
+// the rays in its part of the pixel, looked up at their lit-gain-weighted mean projector pixel (docs/calibration.md,
+// "The renderer's edge pixels"). A ray's first hit (point p, unit normal n facing the camera, albedo a) is lit
+// when its projector pixel (u, v) (projector lens, distortion included) lies in the projector's image, n . l > 0
+// (l the unit vector from p toward the projector's centre) and the shadow ray from p (offset 1e-5 mm along n) to
+// the projector's centre meets nothing. Its radiance is
 //   a (ambient + projector_intensity P(u, v) n . l)   when lit,   a ambient   otherwise,
 // with P the projector image in linear light (value / 255) blurred by a Gaussian of projector_defocus_px (black
 // beyond its border) and sampled bilinearly (projector pixel (i, j) centred at (i, j)); no distance falloff. The

@@ -24,6 +24,7 @@
 namespace stria {
 namespace {
 
+using ::testing::Each;
 using ::testing::HasSubstr;
 
 constexpr double kPi = 3.14159265358979323846;
@@ -375,34 +376,65 @@ TEST(SimRig, SphereTruthIsExact) {
   EXPECT_NEAR(sphere_pixels, kPi * radius_px * radius_px, 0.05 * kPi * radius_px * radius_px);
 }
 
-// A pixel is mixed exactly when the rays over its area (the 2x2 subsamples at ±1/4 px) see different surfaces
-// or lit and unlit parts; on the sphere that is its silhouette and the edges of its shadow.
+// A pixel is mixed when the rays over its area see different surfaces or lit and unlit parts; on the sphere that
+// is its silhouette and the edges of its shadow. Its 2x2 subsamples (SubsampleOffset) disagreeing make it mixed;
+// the rays traced again at edges (8 x 8 a pixel, EdgeRayOffset) find the rest.
 TEST(SimRig, MixedPixelsAreThoseWhoseAreaSeesTwoThings) {
   const SimRigOptions options = SmallOptions("sphere", 2);
   const SimRig sim(options);
   const GroundTruth& truth = sim.truth();
   ASSERT_EQ(truth.mixed.type(), CV_8UC1);
-  int mixed = 0;
-  for (int row = 0; row < truth.u.rows; ++row) {
-    for (int col = 0; col < truth.u.cols; ++col) {
-      bool disagree = false;
+  const int width = truth.u.cols, height = truth.u.rows;
+  cv::Mat disagree(height, width, CV_8UC1, cv::Scalar(0));
+  for (int row = 0; row < height; ++row) {
+    for (int col = 0; col < width; ++col) {
       SimRayTrace first;
       double min_z = 1e9, max_z = -1e9;
+      bool differs = false;
       for (int k = 0; k < 4; ++k) {
-        const Eigen::Vector2d at(col + ((k % 2) ? 0.25 : -0.25), row + ((k / 2) ? 0.25 : -0.25));
-        const SimRayTrace trace = sim.TracePixel(at);
+        const SimRayTrace trace = sim.TracePixel(Eigen::Vector2d(col, row) + SubsampleOffset(2, k));
         if (k == 0) first = trace;
-        disagree |= trace.surface_id != first.surface_id || trace.label != first.label;
-        min_z = std::min(min_z, trace.point.z());
-        max_z = std::max(max_z, trace.point.z());
+        differs |= trace.surface_id != first.surface_id || trace.label != first.label;
+        if (trace.label != TruthLabel::kBackground) {
+          min_z = std::min(min_z, trace.point.z());
+          max_z = std::max(max_z, trace.point.z());
+        }
       }
       // The other cause: depths spread over more than 10 pixel footprints (the sphere's limb).
-      disagree |= max_z - min_z > 10 * min_z / options.rig.camera.fx;
-      ASSERT_EQ(truth.mixed.at<uint8_t>(row, col), disagree ? 1 : 0) << "pixel " << col << ", " << row;
-      mixed += disagree ? 1 : 0;
+      differs |= max_z - min_z > 10 * min_z / options.rig.camera.fx;
+      disagree.at<uint8_t>(row, col) = differs ? 1 : 0;
+    }
+  }
+  int mixed = 0, found_by_refinement = 0;
+  for (int row = 0; row < height; ++row) {
+    for (int col = 0; col < width; ++col) {
+      const bool is_mixed = truth.mixed.at<uint8_t>(row, col) != 0;
+      mixed += is_mixed;
+      if (disagree.at<uint8_t>(row, col)) {
+        ASSERT_TRUE(is_mixed) << "pixel " << col << ", " << row;
+      } else if (is_mixed) {
+        ++found_by_refinement;
+        // Then the rays traced again over its area saw the two things.
+        SimRayTrace first;
+        double min_z = 1e9, max_z = -1e9;
+        bool differs = false;
+        constexpr int kFine = 8;  // the rays traced again at edges
+        for (int k = 0; k < kFine * kFine; ++k) {
+          const SimRayTrace trace = sim.TracePixel(Eigen::Vector2d(col, row) + EdgeRayOffset(kFine, col, row, k));
+          if (k == 0) first = trace;
+          differs |= trace.surface_id != first.surface_id || trace.label != first.label;
+          if (trace.label != TruthLabel::kBackground) {
+            min_z = std::min(min_z, trace.point.z());
+            max_z = std::max(max_z, trace.point.z());
+          }
+        }
+        differs |= max_z - min_z > 10 * min_z / options.rig.camera.fx;
+        EXPECT_TRUE(differs) << "pixel " << col << ", " << row;
+      }
     }
   }
   EXPECT_GT(mixed, 0);
+  EXPECT_LT(found_by_refinement, mixed);
 }
 
 TEST(SimRig, SphereShadowsAreReal) {
@@ -589,6 +621,47 @@ double PlaneRadiance(const SimRigOptions& options, const Eigen::Vector2d& pixel,
   return options.scene.albedo * (p.ambient + (*lit ? p.projector_intensity * level * cosine : 0.0));
 }
 
+// The subsamples: a regular grid about the pixel's centre. The rays traced again at edges: multi-jittered, one in
+// each cell of the n x n grid, one in each of the n² strata along either axis, and different in neighbouring
+// pixels (a regular grid images an edge along the pixel grid the same way over 1/n pixel of positions).
+TEST(SimRig, SubsamplesAreAGridAndEdgeRaysMultiJittered) {
+  EXPECT_EQ(SubsampleOffset(1, 0), Eigen::Vector2d::Zero());
+  EXPECT_EQ(SubsampleOffset(2, 0), Eigen::Vector2d(-0.25, -0.25));
+  EXPECT_EQ(SubsampleOffset(2, 1), Eigen::Vector2d(0.25, -0.25));
+  EXPECT_EQ(SubsampleOffset(2, 2), Eigen::Vector2d(-0.25, 0.25));
+  EXPECT_EQ(SubsampleOffset(3, 4), Eigen::Vector2d::Zero());
+  for (const int n : {2, 3, 4, 8, 16}) {
+    for (const auto& [col, row] : {std::pair{0, 0}, std::pair{1, 0}, std::pair{517, 1023}}) {
+      std::vector<int> x_strata(static_cast<size_t>(n) * n, 0), y_strata(x_strata.size(), 0);
+      for (int k = 0; k < n * n; ++k) {
+        const Eigen::Vector2d offset = EdgeRayOffset(n, col, row, k);
+        ASSERT_GT(offset.minCoeff(), -0.5);
+        ASSERT_LT(offset.maxCoeff(), 0.5);
+        const Eigen::Vector2d unit = offset + Eigen::Vector2d(0.5, 0.5);  // in [0, 1)²
+        EXPECT_EQ(static_cast<int>(unit.x() * n), k % n) << "n " << n << ", ray " << k;
+        EXPECT_EQ(static_cast<int>(unit.y() * n), k / n) << "n " << n << ", ray " << k;
+        x_strata[static_cast<size_t>(unit.x() * n * n)] += 1;
+        y_strata[static_cast<size_t>(unit.y() * n * n)] += 1;
+      }
+      EXPECT_THAT(x_strata, Each(1)) << "n " << n;
+      EXPECT_THAT(y_strata, Each(1)) << "n " << n;
+    }
+    // The pattern is a function of the pixel, and differs between neighbours.
+    EXPECT_EQ(EdgeRayOffset(n, 5, 6, 1), EdgeRayOffset(n, 5, 6, 1));
+    EXPECT_NE(EdgeRayOffset(n, 5, 6, 1), EdgeRayOffset(n, 6, 6, 1));
+  }
+  // Over many pixels, the share of 2 x 2 edge rays left of a vertical line at offset x tracks x continuously (a
+  // regular 2 x 2 grid gives only 0, 1/2 or 1).
+  for (const double x : {-0.4, -0.13, 0.05, 0.31}) {
+    double inside = 0;
+    constexpr int kPixels = 4000;
+    for (int pixel = 0; pixel < kPixels; ++pixel) {
+      for (int k = 0; k < 4; ++k) inside += EdgeRayOffset(2, pixel % 80, pixel / 80, k).x() < x;
+    }
+    EXPECT_NEAR(inside / (4 * kPixels), x + 0.5, 0.01) << "x " << x;
+  }
+}
+
 TEST(SimRig, PhotometryMatchesTheModel) {
   SimRigOptions options = SmallOptions("plane", 2);
   options.rig = ScaledSimCalibration(kTestScale / 2);  // 160 x 128
@@ -600,21 +673,44 @@ TEST(SimRig, PhotometryMatchesTheModel) {
   options.photometry.projector_intensity = 0.75;
   const int width = options.rig.camera.width, height = options.rig.camera.height;
   constexpr uint8_t kLevel = 200;
-  // The expected radiance: the mean over the 2 x 2 stratified subsamples at ±1/4 pixel, and how many are lit.
+  // The expected radiance: the mean over the pixel's 2 x 2 subsamples, and how many are lit; at the projector's
+  // image border (a subsample of the pixel or a 4-neighbour's first lit and another not) the mean over the 8 x 8
+  // rays traced again there, and the share of those lit (0 or 1 unless the pixel is across the border).
   std::vector<double> radiance(static_cast<size_t>(width) * height, 0.0);
-  std::vector<int> lit_count(radiance.size(), 0);
+  std::vector<double> lit_share(radiance.size(), 0.0);
+  std::vector<uint8_t> first_lit(radiance.size(), 0);
+  const auto mean_over = [&](int col, int row, int s) {  // s 2: the subsamples; 8: the edge rays
+    const size_t pixel = static_cast<size_t>(row) * width + col;
+    radiance[pixel] = lit_share[pixel] = 0;
+    for (int k = 0; k < s * s; ++k) {
+      bool lit = false;
+      const Eigen::Vector2d offset = s == 2 ? SubsampleOffset(2, k) : EdgeRayOffset(s, col, row, k);
+      radiance[pixel] += PlaneRadiance(options, Eigen::Vector2d(col, row) + offset, kLevel / 255.0, &lit) / (s * s);
+      lit_share[pixel] += lit ? 1.0 / (s * s) : 0.0;
+      if (k == 0) first_lit[pixel] = lit;
+    }
+  };
+  for (int row = 0; row < height; ++row) {
+    for (int col = 0; col < width; ++col) mean_over(col, row, 2);
+  }
+  const auto uniform = [&](int col, int row) {
+    const double share = lit_share[static_cast<size_t>(row) * width + col];
+    return share == 0 || share == 1;
+  };
+  std::vector<std::pair<int, int>> edge_pixels;
   for (int row = 0; row < height; ++row) {
     for (int col = 0; col < width; ++col) {
-      for (const double dy : {-0.25, 0.25}) {
-        for (const double dx : {-0.25, 0.25}) {
-          bool lit = false;
-          radiance[row * width + col] +=
-              PlaneRadiance(options, Eigen::Vector2d(col + dx, row + dy), kLevel / 255.0, &lit) / 4;
-          lit_count[row * width + col] += lit;
-        }
+      bool edge = !uniform(col, row);
+      for (const auto& [c, r] : {std::pair{col - 1, row}, std::pair{col + 1, row}, std::pair{col, row - 1},
+                                 std::pair{col, row + 1}}) {
+        if (c < 0 || r < 0 || c >= width || r >= height) continue;
+        edge |= !uniform(c, r) || first_lit[static_cast<size_t>(r) * width + c] != first_lit[row * width + col];
       }
+      if (edge) edge_pixels.emplace_back(col, row);
     }
   }
+  EXPECT_GT(edge_pixels.size(), 100u);
+  for (const auto& [col, row] : edge_pixels) mean_over(col, row, 8);
   const cv::Mat constant(options.rig.projector.height, options.rig.projector.width, CV_8UC1, cv::Scalar(kLevel));
   for (const double defocus : {0.0, 1.5}) {
     options.photometry.projector_defocus_px = defocus;
@@ -624,19 +720,19 @@ TEST(SimRig, PhotometryMatchesTheModel) {
     int checked_lit = 0, checked_dark = 0;
     for (int row = 0; row < height; ++row) {
       for (int col = 0; col < width; ++col) {
-        const int lit = lit_count[row * width + col];
-        if (lit != 0 && lit != 4) continue;  // a pixel across the projector's image border
+        const double share = lit_share[row * width + col];
+        if (share != 0 && share != 1) continue;  // a pixel across the projector's image border
         // Blur darkens the projected image within a few sigma of its border.
         const double u = sim.truth().u.at<float>(row, col), v = sim.truth().v.at<float>(row, col);
         const double margin = 4 * defocus + 1;
-        if (lit == 4 && defocus > 0 &&
+        if (share == 1 && defocus > 0 &&
             (u < margin || v < margin || u > options.rig.projector.width - 1 - margin ||
              v > options.rig.projector.height - 1 - margin)) {
           continue;
         }
         const double expected = std::round(65535 * std::pow(radiance[row * width + col], 1 / 2.2));
         ASSERT_NEAR(image.at<uint16_t>(row, col), expected, 1.0) << "pixel " << col << ", " << row;
-        (lit == 4 ? checked_lit : checked_dark) += 1;
+        (share == 1 ? checked_lit : checked_dark) += 1;
       }
     }
     EXPECT_GT(checked_lit, 12000);
