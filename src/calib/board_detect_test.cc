@@ -50,8 +50,9 @@ TEST(BoardDetect, SaddleFitCornersAgainstTheTruth) {
   const double subpix_rms = CornerRms(poses, views, subpix, &unused);
   std::cout << "camera corners against the truth (2-D RMS, " << views << " views): saddle fit " << saddle_rms
             << " px (" << fallbacks << " fallbacks), cornerSubPix " << subpix_rms << " px\n";
-  // Measured on these 6 views: saddle 0.033 px, cornerSubPix 0.142 px (20 views: 0.046 and 0.157).
-  EXPECT_LT(saddle_rms, 0.07);
+  // Measured on these 6 views: saddle 0.014 px, cornerSubPix 0.067 px (20 views: 0.018 and 0.070); before the
+  // renderer traced edge pixels with 8 x 8 rays, 0.033 and 0.142 px.
+  EXPECT_LT(saddle_rms, 0.03);
   EXPECT_LT(saddle_rms, 0.5 * subpix_rms);
   EXPECT_EQ(fallbacks, 0);
 }

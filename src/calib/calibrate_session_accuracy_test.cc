@@ -74,10 +74,11 @@ TEST(CalibrateSession, RenderedTwentyPosesWithOnePercentNoise) {
   const double projector_rms = std::sqrt(projector_sum / projector_count);
   std::cout << "corner error vs truth (2-D RMS): camera " << camera_rms << " px, projector " << projector_rms
             << " px over " << projector_count << " corners\n";
-  // Measured 0.046 px (saddle fit; cornerSubPix alone 0.157) and 0.035 px (local homographies of sub-pixel codes
-  // at the saddle-fitted corners; at cornerSubPix's 0.119: the camera corner's error carries into the projector's).
-  EXPECT_LT(camera_rms, 0.07);
-  EXPECT_LT(projector_rms, 0.06);
+  // Measured 0.018 px (saddle fit; cornerSubPix alone 0.070) and 0.014 px (local homographies of sub-pixel codes
+  // at the saddle-fitted corners); with the renderer's 2 x 2 point sampling of the board's edges before, 0.046 and
+  // 0.035 px (cornerSubPix 0.157 and 0.119: the camera corner's error carries into the projector's).
+  EXPECT_LT(camera_rms, 0.03);
+  EXPECT_LT(projector_rms, 0.03);
 
   const CalibrationResult result = data.Solve(options.calibrate);
   ASSERT_TRUE(result.ok) << result.failure;
@@ -95,16 +96,18 @@ TEST(CalibrateSession, RenderedTwentyPosesWithOnePercentNoise) {
   const double translation_error_mm =
       (c.projector_from_camera.translation - rig.projector_from_camera.translation).norm();
   std::cout << "projector_from_camera error: " << rotation_error_deg << " deg, " << translation_error_mm << " mm\n";
-  // Corner errors through the renderer are not independent Gaussian noise (the renderer's supersampling and the
-  // decoder's smoothing bias them), so the bounds are wider than at the observation level.
+  // The issue's bounds, met by the corners alone since the renderer integrates edge pixels over 8 x 8 rays
+  // (measured: focal lengths within 9e-5, principal points within 0.07 px, 0.0033 deg and 0.036 mm; with the
+  // regular 2 x 2 point sampling before, 0.013 deg and 0.17 mm, and the bounds here were 2e-3, 1.5 px, 0.1 deg and
+  // 0.5 mm). Deterministic poses and noise draws: a statement about them, not a 3-sigma bound.
   for (int i = 0; i < 2; ++i) {
-    EXPECT_LT(std::abs(camera[i] / true_camera[i] - 1), 2e-3);
-    EXPECT_LT(std::abs(projector[i] / true_projector[i] - 1), 2e-3);
-    EXPECT_LT(std::abs(camera[2 + i] - true_camera[2 + i]), 1.5);
-    EXPECT_LT(std::abs(projector[2 + i] - true_projector[2 + i]), 1.5);
+    EXPECT_LT(std::abs(camera[i] / true_camera[i] - 1), 1e-3);
+    EXPECT_LT(std::abs(projector[i] / true_projector[i] - 1), 1e-3);
+    EXPECT_LT(std::abs(camera[2 + i] - true_camera[2 + i]), 0.5);
+    EXPECT_LT(std::abs(projector[2 + i] - true_projector[2 + i]), 0.5);
   }
-  EXPECT_LT(rotation_error_deg, 0.1);
-  EXPECT_LT(translation_error_mm, 0.5);
+  EXPECT_LT(rotation_error_deg, 0.05);
+  EXPECT_LT(translation_error_mm, 0.1);
   EXPECT_LT(c.rms_stereo_px, 0.2);
   EXPECT_LE(result.heldout_rms_px, 1.15 * result.training_rms_px);
 
@@ -133,9 +136,9 @@ TEST(CalibrateSession, RenderedTwentyPosesWithOnePercentNoise) {
       (d.projector_from_camera.translation - rig.projector_from_camera.translation).norm();
   std::cout << "projector_from_camera error: corners " << rotation_error_deg << " deg, " << translation_error_mm
             << " mm; dense " << dense_rotation_error_deg << " deg, " << dense_translation_error_mm << " mm\n";
-  // With the dense samples this pose set meets the issue's bounds (measured: principal points within 0.08 px,
-  // 0.0035 deg and 0.034 mm; with cornerSubPix corners 0.40 px, 0.014 deg, 0.046 mm), asserted here; their sigmas
-  // are 0.09-0.13 px, so this is a statement about these deterministic poses and noise draws, not a 3-sigma bound.
+  // With the dense samples too (measured: principal points within 0.08 px, 0.0053 deg and 0.033 mm), asserted here;
+  // their sigmas are 0.05-0.08 px, so this is a statement about these deterministic poses and noise draws, not a
+  // 3-sigma bound.
   for (int i = 0; i < 2; ++i) {
     EXPECT_LT(std::abs(dense_camera[i] / true_camera[i] - 1), 1e-3);
     EXPECT_LT(std::abs(dense_projector[i] / true_projector[i] - 1), 1e-3);
@@ -144,9 +147,18 @@ TEST(CalibrateSession, RenderedTwentyPosesWithOnePercentNoise) {
   }
   EXPECT_LT(dense_rotation_error_deg, 0.05);
   EXPECT_LT(dense_translation_error_mm, 0.1);
-  for (const int i : {4, 5}) {  // k1, k2 closer to the truth than with the corners alone
-    EXPECT_LT(std::abs(dense_camera[i] - true_camera[i]), std::abs(camera[i] - true_camera[i]));
-    EXPECT_LT(std::abs(dense_projector[i] - true_projector[i]), std::abs(projector[i] - true_projector[i]));
+  // The dense samples add information: every free parameter's sigma shrinks (measured: by 12-23 %), and k1, k2
+  // stay within 3 sigmas of the truth with either solve. (With the regular 2 x 2 sampling the corners were biased
+  // and the dense solve's k1, k2 were the closer; now the two are within a sigma of each other.)
+  for (int i = 0; i < LensModel::kNumParams; ++i) {
+    EXPECT_LT(dense.camera_sigma[i], result.camera_sigma[i]) << names[i];
+    EXPECT_LT(dense.projector_sigma[i], result.projector_sigma[i]) << names[i];
+  }
+  for (const int i : {4, 5}) {
+    EXPECT_LT(std::abs(camera[i] - true_camera[i]), 3 * result.camera_sigma[i]) << names[i];
+    EXPECT_LT(std::abs(projector[i] - true_projector[i]), 3 * result.projector_sigma[i]) << names[i];
+    EXPECT_LT(std::abs(dense_camera[i] - true_camera[i]), 3 * dense.camera_sigma[i]) << names[i];
+    EXPECT_LT(std::abs(dense_projector[i] - true_projector[i]), 3 * dense.projector_sigma[i]) << names[i];
   }
   EXPECT_LT(d.rms_stereo_px, 0.2);
 }
@@ -157,12 +169,9 @@ TEST(CalibrateSession, RenderedTwentyPosesWithOnePercentNoise) {
 // the true lenses (k3 fixed); the default plane scene rendered and decoded once (calib_test_plane.h) and
 // triangulated with the recovered and with the true calibration. Asserted: plane-fit RMS within 10 % of the true
 // calibration's, and every free parameter within 3 reported sigmas of the truth. The same poses with the corners
-// alone are printed beside it (not asserted: several times the true calibration's RMS). This checks these
-// deterministic poses, not a property of every 20-pose set: of 9 pose configurations measured, 5 are within 1.1
-// (1.015-1.089), the others 1.100-1.37 x (docs/calibration.md, "The camera corners": the renderer's sampling of
-// edges parallel to the pixel grid limits it); with cornerSubPix corners these poses gave 1.014 x and the others
-// up to 1.79 x. A change of the corner detector or the renderer can move the ratio past 1.1 without the solver
-// regressing (here the margin is 1 %).
+// alone are printed beside it (not asserted). This checks these deterministic poses, not every 20-pose set: of 9
+// pose configurations measured, all 9 are within 1.1 (1.009-1.090; docs/calibration.md, "The renderer's edge
+// pixels"); with cornerSubPix corners these poses give 1.039 x and two others 1.33 and 1.52 x.
 TEST(CalibrateSession, PlaneScannedWithTheRenderedCalibrationWithinTenPercent) {
   const RenderedSession& session = TwentyRenderedPoses();
   ASSERT_EQ(session.data.NumViews(), 20);
@@ -190,9 +199,9 @@ TEST(CalibrateSession, PlaneScannedWithTheRenderedCalibrationWithinTenPercent) {
   };
   const auto [result, fit] = solve(true, true);
   ASSERT_TRUE(result.ok);
-  EXPECT_LT(fit.rms_mm, 1.1 * truth.rms_mm);  // measured 1.089 x
+  EXPECT_LT(fit.rms_mm, 1.1 * truth.rms_mm);  // measured 1.010 x (1.089 with the 2 x 2 point-sampled edges)
 
-  // 3 sigmas (measured: at most 1.12 sigma, camera fx).
+  // 3 sigmas (measured: at most 2.5 sigma; 1.12 with the point-sampled edges, whose corners pulled less).
   const RigCalibration& c = result.calibration;
   const auto camera = c.camera.Params(), true_camera = rig.camera.Params();
   const auto projector = c.projector.Params(), true_projector = rig.projector.Params();
@@ -221,8 +230,8 @@ TEST(CalibrateSession, PlaneScannedWithTheRenderedCalibrationWithinTenPercent) {
     EXPECT_LT(std::abs(rotation_error_deg(i)), 3 * result.rotation_sigma_deg(i));
     EXPECT_LT(std::abs(translation_error(i)), 3 * result.translation_sigma_mm(i));
   }
-  // For the record (not asserted): the corners alone, with k3 fixed and free (measured 1.076 x and 3.61 x; with
-  // cornerSubPix corners 2.71 x and 21.9 x).
+  // For the record (not asserted): the corners alone, with k3 fixed and free (measured 1.024 x and 1.87 x; with
+  // cornerSubPix corners 1.64 x and 6.2 x).
   solve(false, true);
   solve(false, false);
 }
