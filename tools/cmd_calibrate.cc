@@ -61,7 +61,7 @@ int CalibrateRecordedSession(const CalibrateArgs& args, const ChessboardSpec& bo
 int RunCalibrate(int argc, char** argv) {
   CalibrateArgs args;
   std::string loss = "huber";
-  std::string corners = "subpix";
+  std::string corners = "saddle";
   bool no_cross_validation = false;
   int seed = 7;
   CalibrateOptions& calibrate = args.options.calibrate;
@@ -105,9 +105,9 @@ int RunCalibrate(int argc, char** argv) {
   flags.AddString("loss", &loss, "robust loss: huber, cauchy or none");
   flags.AddDouble("loss-scale", &calibrate.loss_scale_px, "robust loss scale, pixels");
   flags.AddString("corners", &corners,
-                  "chessboard corner refinement: subpix (cv::cornerSubPix) or saddle (a blurred-saddle model "
-                  "fitted to each corner: 3x more precise on rendered boards, its sigmas optimistic; "
-                  "docs/calibration.md)");
+                  "chessboard corner refinement: saddle (a blurred-saddle model fitted to each corner, the "
+                  "default: 4x more precise than cv::cornerSubPix on rendered boards; docs/calibration.md) or "
+                  "subpix (cv::cornerSubPix alone)");
   flags.AddBool("fix-k3", &calibrate.fix_k3, "keep k3 at 0 (both devices)");
   flags.AddBool("fix-tangential", &calibrate.fix_tangential, "keep p1, p2 at 0");
   flags.AddBool("fix-principal-point", &calibrate.fix_principal_point, "keep cx, cy at the image centre");
@@ -157,9 +157,11 @@ int RunCalibrate(int argc, char** argv) {
   } else {
     ThrowInputError("stria calibrate --loss", "'" + loss + "' is not a loss Stria has", "Use huber, cauchy or none");
   }
-  if (corners == "saddle") {
+  if (corners == "subpix") {
+    args.options.detect.refinement = CornerRefinement::kCornerSubPix;
+  } else if (corners == "saddle") {
     args.options.detect.refinement = CornerRefinement::kSaddleFit;
-  } else if (corners != "subpix") {
+  } else {
     ThrowInputError("stria calibrate --corners", "'" + corners + "' is not a corner refinement Stria has",
                     "Use subpix or saddle");
   }

@@ -52,17 +52,16 @@ const char* BoardStatusName(BoardStatus status);
 
 // How a chessboard's corners are refined after the search (ChArUco corners always use cv::cornerSubPix).
 enum class CornerRefinement {
-  kCornerSubPix,  // cv::cornerSubPix only (subpixel_half_window_px): the default
+  kCornerSubPix,  // cv::cornerSubPix only (subpixel_half_window_px)
   // cornerSubPix, then a blurred-saddle model fitted to the image around each corner by least squares (FitSaddle
-  // below). On the simulated rig's rendered boards 0.046 px RMS against the exact corners where cornerSubPix
-  // leaves 0.157 px; on the kamino session lower RMS and flatter boards (docs/calibration.md, "The camera
-  // corners"). Not yet the default: with it the wizard's 8-pose test session reports sigmas about 6 x smaller
-  // and one parameter lands at 3.2 of them (same page).
+  // below): the default. On the simulated rig's rendered boards 0.018 px RMS against the exact corners where
+  // cornerSubPix leaves 0.070 px; on the kamino session lower RMS and flatter boards (docs/calibration.md, "The
+  // camera corners" and "The renderer's edge pixels").
   kSaddleFit,
 };
 
 struct BoardDetectOptions {
-  CornerRefinement refinement = CornerRefinement::kCornerSubPix;
+  CornerRefinement refinement = CornerRefinement::kSaddleFit;
   // cv::cornerSubPix window half-size, camera pixels: the refinement of kCornerSubPix, the start of kSaddleFit and
   // the ChArUco corners' upper limit.
   int subpixel_half_window_px = 5;
