@@ -169,11 +169,12 @@ Eigen::Vector2d EdgeRayOffset(int rays_per_axis, int col, int row, int k);
 // its first ray and a 4-neighbour's, see different surfaces, lit and unlit parts, or albedos more than 2 % apart:
 // silhouettes, shadow edges, board squares) is traced again with n = supersampling x ceil(8 / supersampling) >= 8
 // rays per axis at the offsets of EdgeRayOffset; each of its supersampling² subsamples then holds the mean gains of
-// the rays in its part of the pixel, looked up at their lit-gain-weighted mean projector pixel (docs/calibration.md,
-// "The renderer's edge pixels"). A ray's first hit (point p, unit normal n facing the camera, albedo a) is lit
-// when its projector pixel (u, v) (projector lens, distortion included) lies in the projector's image, n . l > 0
-// (l the unit vector from p toward the projector's centre) and the shadow ray from p (offset 1e-5 mm along n) to
-// the projector's centre meets nothing. Its radiance is
+// the rays in its part of the pixel, looked up at their lit-gain-weighted mean projector pixel, and an RGB render
+// colours it with the albedo_rgb of the surface most of those rays hit (docs/calibration.md, "The renderer's edge
+// pixels"). A ray's first hit (point p, unit normal n facing the camera, albedo a) is lit when its projector pixel
+// (u, v) (projector lens, distortion included) lies in the projector's image, n . l > 0 (l the unit vector from p
+// toward the projector's centre) and the shadow ray from p (offset 1e-5 mm along n) to the projector's centre
+// meets nothing. Its radiance is
 //   a (ambient + projector_intensity P(u, v) n . l)   when lit,   a ambient   otherwise,
 // with P the projector image in linear light (value / 255) blurred by a Gaussian of projector_defocus_px (black
 // beyond its border) and sampled bilinearly (projector pixel (i, j) centred at (i, j)); no distance falloff. The
