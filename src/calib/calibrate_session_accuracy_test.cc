@@ -96,10 +96,10 @@ TEST(CalibrateSession, RenderedTwentyPosesWithOnePercentNoise) {
   const double translation_error_mm =
       (c.projector_from_camera.translation - rig.projector_from_camera.translation).norm();
   std::cout << "projector_from_camera error: " << rotation_error_deg << " deg, " << translation_error_mm << " mm\n";
-  // The bounds, met by the corners alone since the renderer integrates edge pixels over 8 x 8 rays
-  // (measured: focal lengths within 9e-5, principal points within 0.07 px, 0.0033 deg and 0.036 mm; with the
-  // regular 2 x 2 point sampling before, 0.013 deg and 0.17 mm, and the bounds here were 2e-3, 1.5 px, 0.1 deg and
-  // 0.5 mm). Deterministic poses and noise draws: a statement about them, not a 3-sigma bound.
+  // The bounds (measured: focal lengths within 1e-4, principal points within 0.11 px at sigmas of
+  // 0.06-0.10, 0.0053 deg and 0.025 mm; with the renderer's 2 x 2 point-sampled edges before the edge pass, 0.002
+  // deg and 0.068 mm at about twice the sigmas, and the bounds here were 2e-3, 1.5 px, 0.1 deg and 0.5 mm).
+  // Deterministic poses and noise draws: a statement about them, not a 3-sigma bound.
   for (int i = 0; i < 2; ++i) {
     EXPECT_LT(std::abs(camera[i] / true_camera[i] - 1), 1e-3);
     EXPECT_LT(std::abs(projector[i] / true_projector[i] - 1), 1e-3);
@@ -136,7 +136,7 @@ TEST(CalibrateSession, RenderedTwentyPosesWithOnePercentNoise) {
       (d.projector_from_camera.translation - rig.projector_from_camera.translation).norm();
   std::cout << "projector_from_camera error: corners " << rotation_error_deg << " deg, " << translation_error_mm
             << " mm; dense " << dense_rotation_error_deg << " deg, " << dense_translation_error_mm << " mm\n";
-  // With the dense samples too (measured: principal points within 0.08 px, 0.0053 deg and 0.033 mm), asserted here;
+  // With the dense samples too (measured: principal points within 0.12 px, 0.0049 deg and 0.022 mm), asserted here;
   // their sigmas are 0.05-0.08 px, so this is a statement about these deterministic poses and noise draws, not a
   // 3-sigma bound.
   for (int i = 0; i < 2; ++i) {
@@ -147,7 +147,7 @@ TEST(CalibrateSession, RenderedTwentyPosesWithOnePercentNoise) {
   }
   EXPECT_LT(dense_rotation_error_deg, 0.05);
   EXPECT_LT(dense_translation_error_mm, 0.1);
-  // The dense samples add information: every free parameter's sigma shrinks (measured: by 12-23 %), and k1, k2
+  // The dense samples add information: every free parameter's sigma shrinks (measured: by 11-24 %), and k1, k2
   // stay within 3 sigmas of the truth with either solve. (With the regular 2 x 2 sampling the corners were biased
   // and the dense solve's k1, k2 were the closer; now the two are within a sigma of each other.)
   for (int i = 0; i < LensModel::kNumParams; ++i) {
