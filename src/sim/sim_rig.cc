@@ -30,8 +30,10 @@ constexpr int kMaxSupersampling = 8;
 constexpr int kEdgeSupersampling = 8;
 constexpr int kMaxRefinedSupersampling = 2 * kEdgeSupersampling;
 // Subsamples whose albedos differ by more than this fraction of the larger are on either side of an albedo edge
-// (a board square's, a checker texture's); smooth textures change far less from one subsample to the next.
-constexpr double kAlbedoEdgeRatio = 0.02;
+// (a board square's, 94 %; a checker texture's, its contrast). A smooth texture changes less from one pixel to the
+// next (value noise of contrast 0.6 and period 8 mm: up to about 10 % at 0.56 mm a pixel); at 2 % the edge pass
+// traced much of it again (decode/colour_stripe_decode_test's two textured spheres: 4.9 s at 2 %, 2.2 s at 20 %).
+constexpr double kAlbedoEdgeRatio = 0.2;
 constexpr int kMaxNewtonIterations = 8;
 constexpr double kNewtonTolerance = 1e-15;  // residual of Distort relative to 1 + |target| (~2e-12 px)
 constexpr double kPi = 3.14159265358979323846;

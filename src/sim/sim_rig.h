@@ -166,7 +166,7 @@ Eigen::Vector2d EdgeRayOffset(int rays_per_axis, int col, int row, int k);
 
 // The rendering model. Each camera pixel casts supersampling² rays through its area at the offsets of
 // SubsampleOffset (a box filter over the pixel). At supersampling >= 2, a pixel at an edge (two of its rays, or
-// its first ray and a 4-neighbour's, see different surfaces, lit and unlit parts, or albedos more than 2 % apart:
+// its first ray and a 4-neighbour's, see different surfaces, lit and unlit parts, or albedos more than 20 % apart:
 // silhouettes, shadow edges, board squares) is traced again with n = supersampling x ceil(8 / supersampling) >= 8
 // rays per axis at the offsets of EdgeRayOffset; each of its supersampling² subsamples then holds the mean gains of
 // the rays in its part of the pixel, looked up at their lit-gain-weighted mean projector pixel, and an RGB render
