@@ -6,8 +6,8 @@
 //                      8-bit quantisation); items = camera pixels. Counter roofline_ratio: render throughput /
 //                      throughput of a plain copy of the same number of bytes as the rig's per-ray samples.
 //   BM_ConstructBoard  SimRig's constructor on the 9x7 board of 20 mm squares, its centre at 500 mm on the optical
-//                      axis, turned 30 deg about x and 20 deg about y, at supersampling 2: 4 rays a pixel and 8 x 8 at the squares' edges (the
-//                      edge pass). Counter vs_uniform_8x8: its time / the time of the same board at supersampling 8
+//                      axis, turned 30 deg about x and 20 deg about y, at supersampling 2: 4 rays a pixel and 8 x 8
+//                      at the squares' edges (the edge pass). Counter vs_uniform_8x8: its time / the time of the same board at supersampling 8
 //                      (64 rays in every pixel), measured in the same run.
 // Counters: rays_per_s or pixels_per_s, peak_rss_mb (getrusage, MiB). The bunny missing skips with an error.
 #include <sys/resource.h>

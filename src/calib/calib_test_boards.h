@@ -2,10 +2,13 @@
 // either at the observation level (true corners plus Gaussian noise) or through the simulated rig's renderer.
 #pragma once
 
+#include <cmath>
 #include <cstdint>
 #include <random>
+#include <tuple>
 #include <vector>
 
+#include <gtest/gtest.h>
 #include <opencv2/core/mat.hpp>
 
 #include "calib/calibrate.h"
@@ -17,6 +20,22 @@
 #include "util/test_util.h"
 
 namespace stria {
+
+// Both lenses of `estimate` against `truth`: focal lengths within `focal_ratio` of the true ones, principal points
+// within `principal_point_px` (GoogleTest expectations, each naming the device and parameter).
+inline void ExpectIntrinsicsNear(const RigCalibration& estimate, const RigCalibration& truth, double focal_ratio,
+                                 double principal_point_px) {
+  const char* names[] = {"fx", "fy", "cx", "cy"};
+  for (const auto& [device, lens, true_lens] :
+       {std::tuple{"camera", &estimate.camera, &truth.camera},
+        std::tuple{"projector", &estimate.projector, &truth.projector}}) {
+    const auto params = lens->Params(), true_params = true_lens->Params();
+    for (int i = 0; i < 2; ++i) {
+      EXPECT_LT(std::abs(params[i] / true_params[i] - 1), focal_ratio) << device << " " << names[i];
+      EXPECT_LT(std::abs(params[2 + i] - true_params[2 + i]), principal_point_px) << device << " " << names[2 + i];
+    }
+  }
+}
 
 struct SyntheticBoards {
   BoardTruth truth;

@@ -100,12 +100,7 @@ TEST(CalibrateSession, RenderedTwentyPosesWithOnePercentNoise) {
   // 0.06-0.10, 0.0053 deg and 0.025 mm; with the renderer's 2 x 2 point-sampled edges before the edge pass, 0.002
   // deg and 0.068 mm at about twice the sigmas, and the bounds here were 2e-3, 1.5 px, 0.1 deg and 0.5 mm).
   // Deterministic poses and noise draws: a statement about them, not a 3-sigma bound.
-  for (int i = 0; i < 2; ++i) {
-    EXPECT_LT(std::abs(camera[i] / true_camera[i] - 1), 1e-3);
-    EXPECT_LT(std::abs(projector[i] / true_projector[i] - 1), 1e-3);
-    EXPECT_LT(std::abs(camera[2 + i] - true_camera[2 + i]), 0.5);
-    EXPECT_LT(std::abs(projector[2 + i] - true_projector[2 + i]), 0.5);
-  }
+  ExpectIntrinsicsNear(c, rig, 1e-3, 0.5);
   EXPECT_LT(rotation_error_deg, 0.05);
   EXPECT_LT(translation_error_mm, 0.1);
   EXPECT_LT(c.rms_stereo_px, 0.2);
@@ -139,12 +134,7 @@ TEST(CalibrateSession, RenderedTwentyPosesWithOnePercentNoise) {
   // With the dense samples too (measured: principal points within 0.12 px, 0.0049 deg and 0.022 mm), asserted here;
   // their sigmas are 0.05-0.08 px, so this is a statement about these deterministic poses and noise draws, not a
   // 3-sigma bound.
-  for (int i = 0; i < 2; ++i) {
-    EXPECT_LT(std::abs(dense_camera[i] / true_camera[i] - 1), 1e-3);
-    EXPECT_LT(std::abs(dense_projector[i] / true_projector[i] - 1), 1e-3);
-    EXPECT_LT(std::abs(dense_camera[2 + i] - true_camera[2 + i]), 0.5);
-    EXPECT_LT(std::abs(dense_projector[2 + i] - true_projector[2 + i]), 0.5);
-  }
+  ExpectIntrinsicsNear(d, rig, 1e-3, 0.5);
   EXPECT_LT(dense_rotation_error_deg, 0.05);
   EXPECT_LT(dense_translation_error_mm, 0.1);
   // The dense samples add information: every free parameter's sigma shrinks (measured: by 11-24 %), and k1, k2

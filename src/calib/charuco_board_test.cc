@@ -187,13 +187,10 @@ TEST(CharucoBoard, CalibratesFromPosesPartlyOutOfView) {
   const double translation_error_mm =
       (c.projector_from_camera.translation - rig.projector_from_camera.translation).norm();
   std::cout << "projector_from_camera error: " << rotation_error_deg << " deg, " << translation_error_mm << " mm\n";
-  // The bounds of calibrate_session_accuracy_test (chessboard, 20 poses).
-  for (int i = 0; i < 2; ++i) {
-    EXPECT_LT(std::abs(camera[i] / true_camera[i] - 1), 2e-3);
-    EXPECT_LT(std::abs(projector[i] / true_projector[i] - 1), 2e-3);
-    EXPECT_LT(std::abs(camera[2 + i] - true_camera[2 + i]), 1.5);
-    EXPECT_LT(std::abs(projector[2 + i] - true_projector[2 + i]), 1.5);
-  }
+  // The bounds calibrate_session_accuracy_test (chessboard, 20 poses) had before the renderer's edge pass and the
+  // saddle-fitted corners tightened its own; ChArUco corners keep cornerSubPix (measured: principal points within
+  // 0.88 px at sigmas of 0.50-0.71, 0.032 deg, 0.41 mm).
+  ExpectIntrinsicsNear(c, rig, 2e-3, 1.5);
   EXPECT_LT(rotation_error_deg, 0.1);
   EXPECT_LT(translation_error_mm, 0.5);
   EXPECT_LT(c.rms_stereo_px, 0.2);

@@ -176,6 +176,34 @@ uint64_t SplitMix64(uint64_t x) {
 // A uniform double in [0, 1) from a hash.
 double UnitInterval(uint64_t hash) { return static_cast<double>(hash >> 11) * 0x1.0p-53; }
 
+// Whether the rays traced over one pixel's area see more than one thing (GroundTruth::mixed): different surfaces,
+// lit and unlit parts, or depths spread over an occlusion edge.
+class MixedPixel {
+ public:
+  void Add(const SimRayTrace& trace) {
+    if (rays_++ == 0) {
+      first_surface_ = trace.surface_id;
+      first_label_ = trace.label;
+    } else {
+      differ_ |= trace.surface_id != first_surface_ || trace.label != first_label_;
+    }
+    if (trace.label != TruthLabel::kBackground) {
+      min_z_ = std::min(min_z_, trace.point.z());
+      max_z_ = std::max(max_z_, trace.point.z());
+    }
+  }
+  // `fx`: the camera's focal length, pixels (a pixel's footprint is depth / fx).
+  bool Mixed(double fx) const { return differ_ || max_z_ - min_z_ > kOcclusionDepthRatio * min_z_ / fx; }
+
+ private:
+  int rays_ = 0;
+  int first_surface_ = 0;
+  TruthLabel first_label_ = TruthLabel::kBackground;
+  bool differ_ = false;
+  double min_z_ = std::numeric_limits<double>::infinity();
+  double max_z_ = -std::numeric_limits<double>::infinity();
+};
+
 // What a ray sees, for finding edges: two rays on either side of an edge differ in one of these.
 struct EdgeKey {
   float albedo = 0;
@@ -528,32 +556,19 @@ SimRig::SimRig(const SimRigOptions& options) : options_(options) {
     int chain = 0;  // pixels of the row traced so far without a failure
     for (int col = 0; col < width; ++col) {
       Sample* sample = &samples_[(static_cast<size_t>(row) * width + col) * per_pixel];
-      int first_surface = -1;
-      TruthLabel first_label = TruthLabel::kBackground;
-      bool mixed = false;
-      double min_z = std::numeric_limits<double>::infinity();
-      double max_z = -min_z;
+      MixedPixel mixed;
       for (int sy = 0; sy < s; ++sy) {
         for (int sx = 0; sx < s; ++sx, ++sample) {
           const int k = sy * s + sx;
           const Eigen::Vector2d start = chain >= 2 ? Eigen::Vector2d(2 * last[k] - before_last[k]) : last[k];
           before_last[k] = last[k];
-          if (!Trace(context, Eigen::Vector2d(col, row) + offsets[static_cast<size_t>(k)], chain >= 1 ? &start : nullptr,
-                     &last[k], &trace)) {
+          if (!Trace(context, Eigen::Vector2d(col, row) + offsets[static_cast<size_t>(k)],
+                     chain >= 1 ? &start : nullptr, &last[k], &trace)) {
             failed_row = row;
             chain = -1;
           }
           if (centre_is_subsample && sx == s / 2 && sy == s / 2) centre = trace;
-          if (k == 0) {
-            first_surface = trace.surface_id;
-            first_label = trace.label;
-          } else {
-            mixed |= trace.surface_id != first_surface || trace.label != first_label;
-          }
-          if (trace.label != TruthLabel::kBackground) {
-            min_z = std::min(min_z, trace.point.z());
-            max_z = std::max(max_z, trace.point.z());
-          }
+          mixed.Add(trace);
           const double albedo = albedo_of(trace);
           to_sample(trace, albedo, sample);
           EdgeKey& pixel_key = keys[static_cast<size_t>(row) * width + col];
@@ -581,10 +596,9 @@ SimRig::SimRig(const SimRigOptions& options) : options_(options) {
                                  static_cast<float>(centre.normal.z()));
       truth_.label.at<uint8_t>(row, col) = static_cast<uint8_t>(centre.label);
       truth_.surface_id.at<uint16_t>(row, col) = static_cast<uint16_t>(centre.surface_id);
-      // A self-occlusion edge of one surface (the bunny's ear before its body): depths within the pixel that
+      // Also a self-occlusion edge of one surface (the bunny's ear before its body): depths within the pixel that
       // differ by far more than its footprint.
-      mixed |= max_z - min_z > kOcclusionDepthRatio * min_z / camera.fx;
-      truth_.mixed.at<uint8_t>(row, col) = mixed ? 1 : 0;
+      truth_.mixed.at<uint8_t>(row, col) = mixed.Mixed(camera.fx) ? 1 : 0;
     }
   }
   // Edge pixels again, with refine² rays per subsample (kEdgeSupersampling rays per axis at least, EdgeRayOffset);
@@ -596,12 +610,12 @@ SimRig::SimRig(const SimRigOptions& options) : options_(options) {
 #pragma omp parallel for schedule(dynamic, 2) num_threads(NumThreads(options_.threads))
     for (int row = 0; row < height; ++row) {
       std::vector<Eigen::Vector2d> rays;
-      struct Sum {
-        double lit = 0, ambient = 0, lit_u = 0, lit_v = 0, u = 0, v = 0;
+      struct Sum {  // of one subsample's rays
+        double lit = 0, ambient = 0, lit_u = 0, lit_v = 0;
       };
       std::vector<Sum> sums(static_cast<size_t>(per_pixel));
       std::vector<std::vector<std::pair<uint16_t, int>>> surface_votes(static_cast<size_t>(per_pixel));
-      SimRayTrace trace, first;
+      SimRayTrace trace;
       for (int col = 0; col < width; ++col) {
         const size_t pixel = static_cast<size_t>(row) * width + col;
         bool edge = !keys[pixel].uniform;
@@ -614,9 +628,7 @@ SimRig::SimRig(const SimRigOptions& options) : options_(options) {
         if (!edge) continue;
         std::fill(sums.begin(), sums.end(), Sum());
         for (auto& v : surface_votes) v.clear();
-        bool mixed = false;
-        double min_z = std::numeric_limits<double>::infinity();
-        double max_z = -min_z;
+        MixedPixel mixed;
         EdgeRayOffsets(fine, col, row, &rays);
         // Each ray's lens inversion starts from the previous ray's (under a pixel away), the first from scratch.
         Eigen::Vector2d undistorted = Eigen::Vector2d::Zero();
@@ -628,12 +640,7 @@ SimRig::SimRig(const SimRigOptions& options) : options_(options) {
               failed_row = row;
               continue;
             }
-            if (fx == 0 && fy == 0) first = trace;
-            mixed |= trace.surface_id != first.surface_id || trace.label != first.label;
-            if (trace.label != TruthLabel::kBackground) {
-              min_z = std::min(min_z, trace.point.z());
-              max_z = std::max(max_z, trace.point.z());
-            }
+            mixed.Add(trace);
             const size_t k = static_cast<size_t>((fy / refine) * s + fx / refine);
             Sample ray;
             to_sample(trace, albedo_of(trace), &ray);
@@ -643,8 +650,6 @@ SimRig::SimRig(const SimRigOptions& options) : options_(options) {
             sum.ambient += static_cast<double>(ray.ambient_gain);
             sum.lit_u += lit * static_cast<double>(ray.u);
             sum.lit_v += lit * static_cast<double>(ray.v);
-            sum.u += static_cast<double>(ray.u);
-            sum.v += static_cast<double>(ray.v);
             std::vector<std::pair<uint16_t, int>>& v = surface_votes[k];
             const uint16_t id = static_cast<uint16_t>(trace.surface_id);
             auto it = std::find_if(v.begin(), v.end(), [id](const auto& e) { return e.first == id; });
@@ -660,8 +665,9 @@ SimRig::SimRig(const SimRigOptions& options) : options_(options) {
           Sample& sample = samples_[pixel * per_pixel + k];
           sample.lit_gain = static_cast<float>(sum.lit * per_ray);
           sample.ambient_gain = static_cast<float>(sum.ambient * per_ray);
-          sample.u = static_cast<float>(sum.lit > 0 ? sum.lit_u / sum.lit : sum.u * per_ray);
-          sample.v = static_cast<float>(sum.lit > 0 ? sum.lit_v / sum.lit : sum.v * per_ray);
+          // Render looks up the projector only for a lit subsample.
+          sample.u = static_cast<float>(sum.lit > 0 ? sum.lit_u / sum.lit : 0.0);
+          sample.v = static_cast<float>(sum.lit > 0 ? sum.lit_v / sum.lit : 0.0);
           const auto& v = surface_votes[static_cast<size_t>(k)];
           if (!v.empty()) {
             sample_surface_[pixel * per_pixel + k] =
@@ -669,8 +675,7 @@ SimRig::SimRig(const SimRigOptions& options) : options_(options) {
                     ->first;
           }
         }
-        mixed |= max_z - min_z > kOcclusionDepthRatio * min_z / camera.fx;
-        if (mixed) truth_.mixed.at<uint8_t>(row, col) = 1;
+        if (mixed.Mixed(camera.fx)) truth_.mixed.at<uint8_t>(row, col) = 1;
       }
     }
   }

@@ -385,51 +385,36 @@ TEST(SimRig, MixedPixelsAreThoseWhoseAreaSeesTwoThings) {
   const GroundTruth& truth = sim.truth();
   ASSERT_EQ(truth.mixed.type(), CV_8UC1);
   const int width = truth.u.cols, height = truth.u.rows;
-  cv::Mat disagree(height, width, CV_8UC1, cv::Scalar(0));
-  for (int row = 0; row < height; ++row) {
-    for (int col = 0; col < width; ++col) {
-      SimRayTrace first;
-      double min_z = 1e9, max_z = -1e9;
-      bool differs = false;
-      for (int k = 0; k < 4; ++k) {
-        const SimRayTrace trace = sim.TracePixel(Eigen::Vector2d(col, row) + SubsampleOffset(2, k));
-        if (k == 0) first = trace;
-        differs |= trace.surface_id != first.surface_id || trace.label != first.label;
-        if (trace.label != TruthLabel::kBackground) {
-          min_z = std::min(min_z, trace.point.z());
-          max_z = std::max(max_z, trace.point.z());
-        }
+  // Whether `rays` rays of pixel (col, row), at offset(k) from its centre, see two things.
+  const auto sees_two = [&](int col, int row, int rays, const auto& offset) {
+    SimRayTrace first;
+    double min_z = 1e9, max_z = -1e9;
+    bool differs = false;
+    for (int k = 0; k < rays; ++k) {
+      const SimRayTrace trace = sim.TracePixel(Eigen::Vector2d(col, row) + offset(k));
+      if (k == 0) first = trace;
+      differs |= trace.surface_id != first.surface_id || trace.label != first.label;
+      if (trace.label != TruthLabel::kBackground) {
+        min_z = std::min(min_z, trace.point.z());
+        max_z = std::max(max_z, trace.point.z());
       }
-      // The other cause: depths spread over more than 10 pixel footprints (the sphere's limb).
-      differs |= max_z - min_z > 10 * min_z / options.rig.camera.fx;
-      disagree.at<uint8_t>(row, col) = differs ? 1 : 0;
     }
-  }
+    // The other cause: depths spread over more than 10 pixel footprints (the sphere's limb).
+    return differs || max_z - min_z > 10 * min_z / options.rig.camera.fx;
+  };
+  constexpr int kFine = 8;  // the rays traced again at edges
   int mixed = 0, found_by_refinement = 0;
   for (int row = 0; row < height; ++row) {
     for (int col = 0; col < width; ++col) {
       const bool is_mixed = truth.mixed.at<uint8_t>(row, col) != 0;
       mixed += is_mixed;
-      if (disagree.at<uint8_t>(row, col)) {
+      if (sees_two(col, row, 4, [](int k) { return SubsampleOffset(2, k); })) {
         ASSERT_TRUE(is_mixed) << "pixel " << col << ", " << row;
       } else if (is_mixed) {
         ++found_by_refinement;
         // Then the rays traced again over its area saw the two things.
-        SimRayTrace first;
-        double min_z = 1e9, max_z = -1e9;
-        bool differs = false;
-        constexpr int kFine = 8;  // the rays traced again at edges
-        for (int k = 0; k < kFine * kFine; ++k) {
-          const SimRayTrace trace = sim.TracePixel(Eigen::Vector2d(col, row) + EdgeRayOffset(kFine, col, row, k));
-          if (k == 0) first = trace;
-          differs |= trace.surface_id != first.surface_id || trace.label != first.label;
-          if (trace.label != TruthLabel::kBackground) {
-            min_z = std::min(min_z, trace.point.z());
-            max_z = std::max(max_z, trace.point.z());
-          }
-        }
-        differs |= max_z - min_z > 10 * min_z / options.rig.camera.fx;
-        EXPECT_TRUE(differs) << "pixel " << col << ", " << row;
+        EXPECT_TRUE(sees_two(col, row, kFine * kFine, [&](int k) { return EdgeRayOffset(kFine, col, row, k); }))
+            << "pixel " << col << ", " << row;
       }
     }
   }
