@@ -4,6 +4,7 @@
 
 #include <cmath>
 #include <cstdint>
+#include <iostream>
 #include <random>
 #include <tuple>
 #include <vector>
@@ -35,6 +36,35 @@ inline void ExpectIntrinsicsNear(const RigCalibration& estimate, const RigCalibr
       EXPECT_LT(std::abs(params[2 + i] - true_params[2 + i]), principal_point_px) << device << " " << names[2 + i];
     }
   }
+}
+
+// How far an estimated projector_from_camera is from the true one.
+struct ExtrinsicError {
+  double rotation_deg = 0;    // angle of the rotation between the two
+  double translation_mm = 0;  // distance between the two translations
+};
+
+inline ExtrinsicError ProjectorFromCameraError(const RigCalibration& estimate, const RigCalibration& truth) {
+  const Eigen::AngleAxisd rotation(estimate.projector_from_camera.rotation.transpose() *
+                                   truth.projector_from_camera.rotation);
+  return {std::abs(rotation.angle()) * 180 / M_PI,
+          (estimate.projector_from_camera.translation - truth.projector_from_camera.translation).norm()};
+}
+
+// Prints each device's fx, fy, cx, cy error against `truth` with the result's sigma, then the extrinsics' error,
+// which it returns.
+inline ExtrinsicError PrintErrorsAgainstTruth(const CalibrationResult& result, const RigCalibration& truth) {
+  const RigCalibration& c = result.calibration;
+  const auto camera = c.camera.Params(), true_camera = truth.camera.Params();
+  const auto projector = c.projector.Params(), true_projector = truth.projector.Params();
+  for (int i = 0; i < 4; ++i) {
+    std::cout << "param " << i << ": camera error " << camera[i] - true_camera[i] << " (sigma "
+              << result.camera_sigma[i] << "), projector error " << projector[i] - true_projector[i] << " (sigma "
+              << result.projector_sigma[i] << ")\n";
+  }
+  const ExtrinsicError error = ProjectorFromCameraError(c, truth);
+  std::cout << "projector_from_camera error: " << error.rotation_deg << " deg, " << error.translation_mm << " mm\n";
+  return error;
 }
 
 struct SyntheticBoards {

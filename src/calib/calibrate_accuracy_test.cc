@@ -17,11 +17,6 @@ namespace {
 
 constexpr double kNoisePx = 0.1;
 
-double RotationErrorDeg(const Rigid3d& a, const Rigid3d& b) {
-  const Eigen::AngleAxisd difference(a.rotation.transpose() * b.rotation);
-  return std::abs(difference.angle()) * 180 / M_PI;
-}
-
 TEST(Calibrate, TwentyPosesAtTenthPixelNoiseMeetTheIssueTolerances) {
   const SyntheticBoards s = MakeSyntheticBoards(20, 11);
   const CalibrationData data = ObserveWithNoise(s, kNoisePx, TestRng());
@@ -55,7 +50,7 @@ TEST(Calibrate, TwentyPosesAtTenthPixelNoiseMeetTheIssueTolerances) {
             << ") projector (" << projector[2] - true_projector[2] << ", " << projector[3] - true_projector[3]
             << ") px; focal errors camera " << 100 * (camera[0] / true_camera[0] - 1) << " % projector "
             << 100 * (projector[0] / true_projector[0] - 1) << " %\n";
-  const double rotation_error = RotationErrorDeg(c.projector_from_camera, truth.projector_from_camera);
+  const double rotation_error = ProjectorFromCameraError(c, truth).rotation_deg;
   const Eigen::Vector3d translation_error =
       c.projector_from_camera.translation - truth.projector_from_camera.translation;
   EXPECT_LT(rotation_error, 0.075);

@@ -86,23 +86,14 @@ TEST(CalibrateSession, RenderedTwentyPosesWithOnePercentNoise) {
   const RigCalibration& c = result.calibration;
   const auto camera = c.camera.Params(), true_camera = rig.camera.Params();
   const auto projector = c.projector.Params(), true_projector = rig.projector.Params();
-  for (int i = 0; i < 4; ++i) {
-    std::cout << "param " << i << ": camera error " << camera[i] - true_camera[i] << " (sigma "
-              << result.camera_sigma[i] << "), projector error " << projector[i] - true_projector[i] << " (sigma "
-              << result.projector_sigma[i] << ")\n";
-  }
-  const Eigen::AngleAxisd rotation(c.projector_from_camera.rotation.transpose() * rig.projector_from_camera.rotation);
-  const double rotation_error_deg = std::abs(rotation.angle()) * 180 / M_PI;
-  const double translation_error_mm =
-      (c.projector_from_camera.translation - rig.projector_from_camera.translation).norm();
-  std::cout << "projector_from_camera error: " << rotation_error_deg << " deg, " << translation_error_mm << " mm\n";
+  const ExtrinsicError extrinsic = PrintErrorsAgainstTruth(result, rig);
   // The bounds (measured: focal lengths within 1e-4, principal points within 0.11 px at sigmas of
   // 0.06-0.10, 0.0053 deg and 0.025 mm; with the renderer's 2 x 2 point-sampled edges before the edge pass, 0.002
   // deg and 0.068 mm at about twice the sigmas, and the bounds here were 2e-3, 1.5 px, 0.1 deg and 0.5 mm).
   // Deterministic poses and noise draws: a statement about them, not a 3-sigma bound.
   ExpectIntrinsicsNear(c, rig, 1e-3, 0.5);
-  EXPECT_LT(rotation_error_deg, 0.05);
-  EXPECT_LT(translation_error_mm, 0.1);
+  EXPECT_LT(extrinsic.rotation_deg, 0.05);
+  EXPECT_LT(extrinsic.translation_mm, 0.1);
   EXPECT_LT(c.rms_stereo_px, 0.2);
   EXPECT_LE(result.heldout_rms_px, 1.15 * result.training_rms_px);
 
@@ -124,19 +115,16 @@ TEST(CalibrateSession, RenderedTwentyPosesWithOnePercentNoise) {
               << " (sigma " << result.projector_sigma[i] << ") dense " << dense_projector[i] - true_projector[i]
               << " (sigma " << dense.projector_sigma[i] << ")\n";
   }
-  const Eigen::AngleAxisd dense_rotation(d.projector_from_camera.rotation.transpose() *
-                                         rig.projector_from_camera.rotation);
-  const double dense_rotation_error_deg = std::abs(dense_rotation.angle()) * 180 / M_PI;
-  const double dense_translation_error_mm =
-      (d.projector_from_camera.translation - rig.projector_from_camera.translation).norm();
-  std::cout << "projector_from_camera error: corners " << rotation_error_deg << " deg, " << translation_error_mm
-            << " mm; dense " << dense_rotation_error_deg << " deg, " << dense_translation_error_mm << " mm\n";
+  const ExtrinsicError dense_extrinsic = ProjectorFromCameraError(d, rig);
+  std::cout << "projector_from_camera error: corners " << extrinsic.rotation_deg << " deg, "
+            << extrinsic.translation_mm << " mm; dense " << dense_extrinsic.rotation_deg << " deg, "
+            << dense_extrinsic.translation_mm << " mm\n";
   // With the dense samples too (measured: principal points within 0.12 px, 0.0049 deg and 0.022 mm), asserted here;
   // their sigmas are 0.05-0.08 px, so this is a statement about these deterministic poses and noise draws, not a
   // 3-sigma bound.
   ExpectIntrinsicsNear(d, rig, 1e-3, 0.5);
-  EXPECT_LT(dense_rotation_error_deg, 0.05);
-  EXPECT_LT(dense_translation_error_mm, 0.1);
+  EXPECT_LT(dense_extrinsic.rotation_deg, 0.05);
+  EXPECT_LT(dense_extrinsic.translation_mm, 0.1);
   // The dense samples add information: every free parameter's sigma shrinks (measured: by 11-24 %), and k1, k2
   // stay within 3 sigmas of the truth with either solve. (With the regular 2 x 2 sampling the corners were biased
   // and the dense solve's k1, k2 were the closer; now the two are within a sigma of each other.)

@@ -175,24 +175,13 @@ TEST(CharucoBoard, CalibratesFromPosesPartlyOutOfView) {
   ASSERT_TRUE(result.ok) << result.failure;
   std::cout << CalibrationReport(result);
   const RigCalibration& c = result.calibration;
-  const auto camera = c.camera.Params(), true_camera = rig.camera.Params();
-  const auto projector = c.projector.Params(), true_projector = rig.projector.Params();
-  for (int i = 0; i < 4; ++i) {
-    std::cout << "param " << i << ": camera error " << camera[i] - true_camera[i] << " (sigma "
-              << result.camera_sigma[i] << "), projector error " << projector[i] - true_projector[i] << " (sigma "
-              << result.projector_sigma[i] << ")\n";
-  }
-  const Eigen::AngleAxisd rotation(c.projector_from_camera.rotation.transpose() * rig.projector_from_camera.rotation);
-  const double rotation_error_deg = std::abs(rotation.angle()) * 180 / M_PI;
-  const double translation_error_mm =
-      (c.projector_from_camera.translation - rig.projector_from_camera.translation).norm();
-  std::cout << "projector_from_camera error: " << rotation_error_deg << " deg, " << translation_error_mm << " mm\n";
+  const ExtrinsicError extrinsic = PrintErrorsAgainstTruth(result, rig);
   // The bounds calibrate_session_accuracy_test (chessboard, 20 poses) had before the renderer's edge pass and the
   // saddle-fitted corners tightened its own; ChArUco corners keep cornerSubPix (measured: principal points within
   // 0.88 px at sigmas of 0.50-0.71, 0.032 deg, 0.41 mm).
   ExpectIntrinsicsNear(c, rig, 2e-3, 1.5);
-  EXPECT_LT(rotation_error_deg, 0.1);
-  EXPECT_LT(translation_error_mm, 0.5);
+  EXPECT_LT(extrinsic.rotation_deg, 0.1);
+  EXPECT_LT(extrinsic.translation_mm, 0.5);
   EXPECT_LT(c.rms_stereo_px, 0.2);
   EXPECT_LE(result.heldout_rms_px, 1.15 * result.training_rms_px);
 }
