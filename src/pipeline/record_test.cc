@@ -36,6 +36,23 @@ std::string SimStation(double noise, const std::string& extra_sim = "", double l
 
 int NumFrames(const std::string& folder) { return static_cast<int>(Session::Open(folder).manifest().frames.size()); }
 
+// Expects every frame of `view` to be exactly the noise-free quarter-size rig's render of its pattern, the rig
+// showing `scene` (default: the stations' plane).
+void ExpectViewIsTheRigsRender(const Session& session, int view, const SimSceneOptions& scene = SimSceneOptions()) {
+  SimRigOptions rig_options;
+  rig_options.rig = ScaledSimCalibration(0.25);
+  rig_options.scene = scene;
+  rig_options.photometry.noise_sigma = 0;
+  const SimRig rig(rig_options);
+  const std::vector<cv::Mat> frames = session.ReadView(view);
+  const int n = NumPatterns(session.manifest().patterns);
+  ASSERT_EQ(static_cast<int>(frames.size()), n);
+  for (int k = 0; k < n; ++k) {
+    const cv::Mat expected = rig.Render(RenderPattern(session.manifest().patterns, k), 0);
+    EXPECT_EQ(cv::norm(frames[k], expected, cv::NORM_INF), 0) << "view " << view << ", pattern " << k;
+  }
+}
+
 // With no noise, every recorded frame is exactly the simulated rig's image of the pattern it is filed under: the
 // sync put the right pattern in each frame, none torn.
 TEST(RecordTest, RecordedFramesAreTheRigsImagesOfTheirPatterns) {
@@ -49,16 +66,7 @@ TEST(RecordTest, RecordedFramesAreTheRigsImagesOfTheirPatterns) {
   ASSERT_EQ(session.manifest().status, SessionStatus::kComplete);
   const int n = NumPatterns(session.manifest().patterns);
   EXPECT_EQ(summary.captured, n);
-  SimRigOptions rig_options;
-  rig_options.rig = ScaledSimCalibration(0.25);
-  rig_options.photometry.noise_sigma = 0;
-  const SimRig rig(rig_options);
-  const std::vector<cv::Mat> frames = session.ReadView(0);
-  ASSERT_EQ(static_cast<int>(frames.size()), n);
-  for (int k = 0; k < n; ++k) {
-    const cv::Mat expected = rig.Render(RenderPattern(session.manifest().patterns, k), 0);
-    EXPECT_EQ(cv::norm(frames[k], expected, cv::NORM_INF), 0) << "pattern " << k;
-  }
+  ExpectViewIsTheRigsRender(session, 0);
   for (const FrameRecord& frame : session.manifest().frames) EXPECT_GT(frame.timestamp_ns, 0);
 }
 
@@ -137,16 +145,7 @@ TEST(RecordTest, UnplugWithReconnectCompletesTheScanInOneRun) {
   ASSERT_EQ(session.manifest().status, SessionStatus::kComplete);
   const int n = NumPatterns(session.manifest().patterns);
   EXPECT_EQ(summary.captured, n);
-  SimRigOptions rig_options;
-  rig_options.rig = ScaledSimCalibration(0.25);
-  rig_options.photometry.noise_sigma = 0;
-  const SimRig rig(rig_options);
-  const std::vector<cv::Mat> frames = session.ReadView(0);
-  ASSERT_EQ(static_cast<int>(frames.size()), n);
-  for (int k = 0; k < n; ++k) {
-    const cv::Mat expected = rig.Render(RenderPattern(session.manifest().patterns, k), 0);
-    EXPECT_EQ(cv::norm(frames[k], expected, cv::NORM_INF), 0) << "pattern " << k;
-  }
+  ExpectViewIsTheRigsRender(session, 0);
   // Recorded in order, with the 1.5 s gap of the unplug between two consecutive frames.
   int64_t largest_gap = 0;
   for (size_t i = 1; i < session.manifest().frames.size(); ++i) {
@@ -215,22 +214,13 @@ TEST(RecordTest, TurntableScanRecordsEachViewAtItsAngle) {
   for (const char* file : {"calibration.yaml", "object.ply", "view_0/depth.tiff", "view_1/camera_from_turntable.yaml"}) {
     EXPECT_TRUE(std::filesystem::exists(options.out + "/ground_truth/" + file)) << file;
   }
-  const int n = NumPatterns(session.manifest().patterns);
   for (int view = 0; view < 2; ++view) {
     const double angle = 30 + 90 * view;
-    SimRigOptions rig_options;
-    rig_options.rig = ScaledSimCalibration(0.25);
-    rig_options.scene.name = "box";
-    rig_options.scene.turntable = true;
-    rig_options.scene.turntable_deg = angle;
-    rig_options.photometry.noise_sigma = 0;
-    const SimRig rig(rig_options);
-    const std::vector<cv::Mat> frames = session.ReadView(view);
-    ASSERT_EQ(static_cast<int>(frames.size()), n);
-    for (int k = 0; k < n; ++k) {
-      const cv::Mat expected = rig.Render(RenderPattern(session.manifest().patterns, k), 0);
-      EXPECT_EQ(cv::norm(frames[k], expected, cv::NORM_INF), 0) << "view " << view << ", pattern " << k;
-    }
+    SimSceneOptions scene;
+    scene.name = "box";
+    scene.turntable = true;
+    scene.turntable_deg = angle;
+    ExpectViewIsTheRigsRender(session, view, scene);
     for (const FrameRecord& frame : session.manifest().frames) {
       if (frame.view == view) {
         EXPECT_EQ(frame.turntable_deg, angle);
