@@ -1,7 +1,9 @@
 // DecodeGray on a 1920x1200 camera, projector 1920x1080, columns and rows with inverses, white and black last
 // (OpenCV's order): 22 bits, 46 frames, 8 bit. Throughput is in pixel-patterns per second (items = W·H·frames).
 // Counters, all measured in this binary with the same OpenMP thread count:
-//   roofline_ratio  decode throughput / throughput of a plain read (max) of the same frames' bytes
+//   roofline_ratio  decode throughput / throughput of a plain read (max) of the same frames' bytes, the best of
+//                   20 reads (on the project's VM the read varies up to 28 % from one process to the next:
+//                   quote the spread over several runs)
 //   opencv_speedup  time of cv::structured_light::GrayCodePattern::getProjPixel over every pixel / decode time
 //   peak_rss_mb     peak resident memory of the process (getrusage), MiB
 //   input_mb        bytes of the input frames, MiB
@@ -13,6 +15,7 @@
 #include <chrono>
 #include <cmath>
 #include <cstdint>
+#include <limits>
 #include <vector>
 
 #include <benchmark/benchmark.h>
@@ -118,11 +121,11 @@ double PlainReadSeconds() {
   static const double seconds = [] {
     const Captures& captures = GetCaptures();
     benchmark::DoNotOptimize(PlainRead(captures.frames));
-    double total = 0;
+    double best = std::numeric_limits<double>::infinity();
     for (int i = 0; i < kPlainReadRepeats; ++i) {
-      total += Seconds([&] { benchmark::DoNotOptimize(PlainRead(captures.frames)); });
+      best = std::min(best, Seconds([&] { benchmark::DoNotOptimize(PlainRead(captures.frames)); }));
     }
-    return total / kPlainReadRepeats;
+    return best;
   }();
   return seconds;
 }
