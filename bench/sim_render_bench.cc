@@ -7,8 +7,8 @@
 //                      throughput of a plain copy of the same number of bytes as the rig's per-ray samples.
 //   BM_ConstructBoard  SimRig's constructor on the 9x7 board of 20 mm squares, its centre at 500 mm on the optical
 //                      axis, turned 30 deg about x and 20 deg about y, at supersampling 2: 4 rays a pixel and 8 x 8
-//                      at the squares' edges (the edge pass). Counter vs_uniform_8x8: its time / the time of the same board at supersampling 8
-//                      (64 rays in every pixel), measured in the same run.
+//                      at the squares' edges (the edge pass). Counter vs_uniform_8x8: its time / the time of the
+//                      same board at supersampling 8 (64 rays in every pixel), measured in the same run.
 // Counters: rays_per_s or pixels_per_s, peak_rss_mb (getrusage, MiB). The bunny missing skips with an error.
 #include <sys/resource.h>
 
@@ -141,12 +141,7 @@ double ConstructSeconds(const SimRigOptions& options, int repeats) {
 void BM_ConstructBoard(benchmark::State& state) {
   const SimRigOptions options = BoardOptions(2);
   double seconds = 0;
-  for (auto _ : state) {
-    const auto start = std::chrono::steady_clock::now();
-    const SimRig rig(options);
-    benchmark::DoNotOptimize(rig.truth().depth.data);
-    seconds += std::chrono::duration<double>(std::chrono::steady_clock::now() - start).count();
-  }
+  for (auto _ : state) seconds += ConstructSeconds(options, 1);
   const double uniform_seconds = ConstructSeconds(BoardOptions(8), 2);
   state.counters["vs_uniform_8x8"] = seconds / static_cast<double>(state.iterations()) / uniform_seconds;
   state.counters["peak_rss_mb"] = PeakRssMiB();
