@@ -557,6 +557,7 @@ SimRig::SimRig(const SimRigOptions& options) : options_(options) {
     for (int col = 0; col < width; ++col) {
       Sample* sample = &samples_[(static_cast<size_t>(row) * width + col) * per_pixel];
       MixedPixel mixed;
+      EdgeKey& pixel_key = keys[static_cast<size_t>(row) * width + col];
       for (int sy = 0; sy < s; ++sy) {
         for (int sx = 0; sx < s; ++sx, ++sample) {
           const int k = sy * s + sx;
@@ -571,7 +572,6 @@ SimRig::SimRig(const SimRigOptions& options) : options_(options) {
           mixed.Add(trace);
           const double albedo = albedo_of(trace);
           to_sample(trace, albedo, sample);
-          EdgeKey& pixel_key = keys[static_cast<size_t>(row) * width + col];
           if (k == 0) {
             pixel_key = key_of(trace, albedo);
           } else {
